@@ -1,0 +1,57 @@
+"""JAX configuration shared by every ptauv entry point.
+
+ptauv's numerics are float64 throughout. Importing :mod:`ptauv` enables x64 mode and, unless the
+environment says otherwise, the persistent XLA compilation cache so that a second process does not
+pay the compile time again.
+
+Environment variables
+---------------------
+``PTAUV_CACHE_DIR``
+    Directory of the persistent compilation cache (default ``~/.cache/ptauv/jax``).
+    Set to an empty string to disable the cache.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+
+def default_cache_dir() -> Path | None:
+    """Return the persistent compilation cache directory, or ``None`` if disabled."""
+    env = os.environ.get("PTAUV_CACHE_DIR")
+    if env is not None:
+        return Path(env) if env.strip() else None
+    return Path.home() / ".cache" / "ptauv" / "jax"
+
+
+def enable_compilation_cache(path: str | Path | None = None) -> Path | None:
+    """Point JAX's persistent compilation cache at ``path`` (default: :func:`default_cache_dir`).
+
+    Returns the directory in use, or ``None`` when caching is disabled.
+    """
+    target = Path(path) if path is not None else default_cache_dir()
+    if target is None:
+        return None
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    jax.config.update("jax_compilation_cache_dir", str(target))
+    # cache even the quick compiles: a closed loop compiles in about a second
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    return target
+
+
+def assert_x64() -> None:
+    """Raise if JAX is not in float64 mode (it must be enabled before any array is created)."""
+    if not jax.config.read("jax_enable_x64"):
+        raise RuntimeError("ptauv requires jax_enable_x64=True; import ptauv before creating arrays")
+
+
+enable_compilation_cache()

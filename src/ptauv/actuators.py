@@ -1,0 +1,112 @@
+"""Actuator block (SPEC section 3): saturation and fault schedules, body frame.
+
+τ_act = (I − K(t)) sat(τ_c) − τ_a(t) + d(t), with K the per-DOF *loss of effectiveness*
+(0 ≤ k < 1, 0 healthy) and τ_a an additive bias [N or N·m]. A fault on DOF i starts at
+``onset[i]`` [s] and ramps linearly to its final (k, τ_a) over ``ramp[i]`` [s] (0 = a step).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import jax.numpy as jnp
+from jax import Array
+
+from ._pytree import check, pytree_dataclass, to_plain
+
+PAPER_TAU_MAX = (50.0, 100.0, 100.0, 50.0, 50.0)
+
+
+@pytree_dataclass
+class FaultSchedule:
+    """Per-DOF actuator fault: loss fraction ``k`` ∈ [0, 1), bias ``tau_a`` [N, N·m],
+    ``onset`` time [s] and linear ``ramp`` duration [s] (≥ 0; 0 means a step at onset).
+
+    The default is the paper's case (K = diag(0.2, 0.1, 0, 0.2, 0.2), τ_a = [3, 5, 5, 1, 1],
+    present from t = 0: the onset is assumed).
+    """
+
+    k: Any = (0.2, 0.1, 0.0, 0.2, 0.2)
+    tau_a: Any = (3.0, 5.0, 5.0, 1.0, 1.0)
+    onset: Any = (0.0, 0.0, 0.0, 0.0, 0.0)
+    ramp: Any = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+    _vector_fields: ClassVar[dict[str, int]] = {"k": 5, "tau_a": 5, "onset": 5, "ramp": 5}
+
+    def _validate(self) -> None:
+        check("k", self.k, lambda v: v >= 0, "0 ≤ k < 1",
+              "k is a loss fraction; a negative loss would be a gain")
+        check("k", self.k, lambda v: v < 1, "0 ≤ k < 1",
+              "k = 1 is total loss of that DOF's actuation: it violates the paper's Hypothesis 1 "
+              "(the vehicle stays controllable) and no controller can compensate it")
+        check("ramp", self.ramp, lambda v: v >= 0, "ramp ≥ 0 s")
+
+    @classmethod
+    def healthy(cls) -> FaultSchedule:
+        """No fault on any DOF."""
+        z = (0.0,) * 5
+        return cls(k=z, tau_a=z, onset=z, ramp=z)
+
+    def level(self, t: Array) -> Array:
+        """Fault activation level in [0, 1] per DOF at time t [s]."""
+        ramp = jnp.asarray(self.ramp)
+        safe = jnp.where(ramp > 0, ramp, 1.0)
+        lin = jnp.clip((t - self.onset) / safe, 0.0, 1.0)
+        step = jnp.where(t >= self.onset, 1.0, 0.0)
+        return jnp.where(ramp > 0, lin, step)
+
+    def at(self, t: Array) -> tuple[Array, Array]:
+        """(k(t), τ_a(t)) per DOF."""
+        s = self.level(t)
+        return s * jnp.asarray(self.k), s * jnp.asarray(self.tau_a)
+
+    def to_dict(self) -> dict[str, Any]:
+        return to_plain(self)
+
+
+@pytree_dataclass
+class ActuatorParams:
+    """Actuator limits and faults.
+
+    Attributes:
+        tau_max: symmetric saturation limits, body frame [N, N, N, N·m, N·m] (> 0).
+        fault: the :class:`FaultSchedule`.
+    """
+
+    tau_max: Any = PAPER_TAU_MAX
+    fault: FaultSchedule = FaultSchedule()
+
+    _vector_fields: ClassVar[dict[str, int]] = {"tau_max": 5}
+
+    def _validate(self) -> None:
+        check("tau_max", self.tau_max, lambda v: v > 0, "tau_max > 0 in every DOF",
+              "saturation limits are magnitudes")
+
+    def saturate(self, tau_c: Array) -> Array:
+        """sat(τ_c) = clip(τ_c, −τ_max, τ_max)."""
+        return jnp.clip(tau_c, -jnp.asarray(self.tau_max), jnp.asarray(self.tau_max))
+
+    def to_dict(self) -> dict[str, Any]:
+        return to_plain(self)
+
+
+def applied_input(act: ActuatorParams, tau_sat: Array, d: Array, t: Array) -> Array:
+    """τ_act = (I − K(t)) sat(τ_c) − τ_a(t) + d(t) (body frame)."""
+    k, tau_a = act.fault.at(t)
+    return (1.0 - k) * tau_sat - tau_a + d
+
+
+def lumped_disturbance(act: ActuatorParams, tau_sat: Array, d: Array, t: Array) -> Array:
+    """f_l = −K(t) sat(τ_c) − τ_a(t) + d(t), so τ_act = sat(τ_c) + f_l (SPEC section 3)."""
+    k, tau_a = act.fault.at(t)
+    return -k * tau_sat - tau_a + d
+
+
+def solve_fault_loop(b: Array, k: Array, tau_max: Array) -> Array:
+    """Unique solution τ of τ = b + k sat(τ) per DOF, for 0 ≤ k < 1 (SPEC 6.1).
+
+    τ = b/(1−k) if that lies within ±τ_max, else b + k τ_max sign(b).
+    """
+    lin = b / (1.0 - k)
+    return jnp.where(jnp.abs(lin) <= tau_max, lin, b + k * tau_max * jnp.sign(b))
+
