@@ -101,8 +101,8 @@ def pytree_dataclass(cls: type[T]) -> type[T]:
             v = getattr(self, f.name)
             if f.name in spec and is_concrete(v):
                 object.__setattr__(self, f.name, as_f64(v, f.name, spec[f.name]))
-            elif not is_concrete(v):
-                concrete = False
+            elif not is_concrete(v) and not dataclasses.is_dataclass(v):
+                concrete = False  # traced: validated already on the concrete input
         if concrete and hasattr(self, "_validate"):
             self._validate()
 

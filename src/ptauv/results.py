@@ -82,19 +82,19 @@ def to_dataset(raw: dict[str, Any], cfg: SimConfig, scenarios: Sequence[Any],
 
 
 def to_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write a result to NetCDF (h5netcdf engine); returns the path."""
+    """Write a result to NetCDF (netCDF4 engine); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     out = ds.copy()
     if "fail_quantity" in out:
         out["fail_quantity"] = out["fail_quantity"].astype(str)
-    out.to_netcdf(path, engine="h5netcdf")
+    out.to_netcdf(path, engine="netcdf4")
     return path
 
 
 def load(path: str | Path) -> xr.Dataset:
     """Read a result written by :func:`to_netcdf`."""
-    return xr.load_dataset(path, engine="h5netcdf")
+    return xr.load_dataset(path, engine="netcdf4")
 
 
 def to_csv(ds: xr.Dataset, path: str | Path) -> Path:

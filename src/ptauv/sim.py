@@ -31,6 +31,7 @@ from ._pytree import DOF_NAMES, ParameterError, pytree_dataclass, stack, to_plai
 from .actuators import ActuatorParams, lumped_disturbance, solve_fault_loop
 from .controllers.pd import ComputedTorquePD
 from .disturbances import SinusoidalDisturbance
+from .integrate import rk4_step
 from .observers.base import NoObserver
 from .params import VehicleParams
 from .plant import J_mul, nominal_forces, trig
@@ -210,22 +211,15 @@ def closed_loop(scn: Scenario, t: Array, X: dict[str, Any],
     return dX, logged
 
 
-def _axpy(a: Array, x: Any, y: Any) -> Any:
-    return jax.tree_util.tree_map(lambda xi, yi: yi + a * xi, x, y)
-
-
-def rk4_step(scn: Scenario, t: Array, X: Any, dt: float, tau_hold: Array | None = None,
-             update: Array | bool = True) -> tuple[Any, Array]:
-    """One classical RK4 step of the closed loop; returns (X(t+dt), the command applied)."""
+def rk4_closed_loop(scn: Scenario, t: Array, X: Any, dt: float,
+                    tau_hold: Array | None = None, update: Array | bool = True
+                    ) -> tuple[Any, Array]:
+    """One RK4 step of the closed loop; returns (X(t+dt), the command applied)."""
     f = partial(closed_loop, scn, tau_hold=tau_hold, update=update)
-    k1, o1 = f(t, X)
+    rest = None
     if tau_hold is not None:  # stages 2-4 hold the command chosen at stage 1
-        f = partial(closed_loop, scn, tau_hold=o1["tau_c"], update=False)
-    k2, _ = f(t + 0.5 * dt, _axpy(0.5 * dt, k1, X))
-    k3, _ = f(t + 0.5 * dt, _axpy(0.5 * dt, k2, X))
-    k4, _ = f(t + dt, _axpy(dt, k3, X))
-    Xn = jax.tree_util.tree_map(
-        lambda x, a, b, c, e: x + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + e), X, k1, k2, k3, k4)
+        rest = lambda o1: partial(closed_loop, scn, tau_hold=o1["tau_c"], update=False)
+    Xn, o1 = rk4_step(f, t, X, dt, rest)
     return Xn, o1["tau_c"]
 
 
@@ -263,9 +257,9 @@ def _run(scn: Scenario, cfg: SimConfig) -> dict[str, Any]:
         k, X, hold, code, k_fail, i_fail = carry
         t = k * dt
         if sampled:
-            Xn, tau_used = rk4_step(scn, t, X, dt, hold, (k % n_ctrl) == 0)
+            Xn, tau_used = rk4_closed_loop(scn, t, X, dt, hold, (k % n_ctrl) == 0)
         else:
-            Xn, tau_used = rk4_step(scn, t, X, dt)
+            Xn, tau_used = rk4_closed_loop(scn, t, X, dt)
         flat = _flat(Xn)
         finite = jnp.isfinite(flat)
         all_finite = jnp.all(finite)

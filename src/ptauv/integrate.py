@@ -1,0 +1,47 @@
+"""Classical fixed-step RK4 on pytrees (the one integrator ptauv uses)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import jax
+from jax import Array
+
+Deriv = Callable[[Array, Any], tuple[Any, Any]]
+
+
+def axpy(a: Array | float, x: Any, y: Any) -> Any:
+    """y + a·x on matching pytrees."""
+    return jax.tree_util.tree_map(lambda xi, yi: yi + a * xi, x, y)
+
+
+def rk4_step(f: Deriv, t: Array, x: Any, dt: float,
+             f_rest: Callable[[Any], Deriv] | None = None) -> tuple[Any, Any]:
+    """One classical RK4 step of ``ẋ = f(t, x)``; ``f`` returns ``(ẋ, aux)``.
+
+    Returns ``(x(t + dt), aux at stage 1)``. With ``f_rest``, stages 2–4 use ``f_rest(aux1)``
+    instead of ``f`` (e.g. a sampled controller holding the command chosen at stage 1).
+    """
+    k1, aux = f(t, x)
+    g = f if f_rest is None else f_rest(aux)
+    k2, _ = g(t + 0.5 * dt, axpy(0.5 * dt, k1, x))
+    k3, _ = g(t + 0.5 * dt, axpy(0.5 * dt, k2, x))
+    k4, _ = g(t + dt, axpy(dt, k3, x))
+    xn = jax.tree_util.tree_map(
+        lambda xi, a, b, c, e: xi + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + e), x, k1, k2, k3, k4)
+    return xn, aux
+
+
+def integrate(f: Callable[[Array, Any], Any], x0: Any, dt: float, n_steps: int,
+              t0: float = 0.0) -> Any:
+    """Integrate ``ẋ = f(t, x)`` (``f`` returns ẋ only) for ``n_steps``; returns the states
+    after each step, stacked on a leading axis (x(t0 + dt), …, x(t0 + n·dt))."""
+    g = lambda t, x: (f(t, x), None)
+
+    def step(carry: tuple[Array, Any], _: None) -> tuple[tuple[Array, Any], Any]:
+        k, x = carry
+        xn, _ = rk4_step(g, t0 + k * dt, x, dt)
+        return (k + 1, xn), xn
+
+    return jax.lax.scan(step, (0, x0), None, length=n_steps)[1]
