@@ -111,7 +111,7 @@ def test_results_are_float64_and_have_metadata():
 def _batch_scenarios(n=6):
     rng = np.random.default_rng(7)
     out = []
-    for i in range(n):
+    for _ in range(n):
         eta0 = np.asarray(PAPER_ETA0_IC1) + rng.uniform(-0.3, 0.3, 5) * [1, 1, 0.1, 0.5, 0.5]
         fault = FaultSchedule(k=rng.uniform(0, 0.3, 5), tau_a=rng.uniform(0, 3, 5),
                               onset=rng.uniform(0, 3, 5), ramp=rng.uniform(0, 1, 5))

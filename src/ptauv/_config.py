@@ -51,7 +51,8 @@ def enable_compilation_cache(path: str | Path | None = None) -> Path | None:
 def assert_x64() -> None:
     """Raise if JAX is not in float64 mode (it must be enabled before any array is created)."""
     if not jax.config.read("jax_enable_x64"):
-        raise RuntimeError("ptauv requires jax_enable_x64=True; import ptauv before creating arrays")
+        raise RuntimeError(
+            "ptauv requires jax_enable_x64=True; import ptauv before creating arrays")
 
 
 enable_compilation_cache()
