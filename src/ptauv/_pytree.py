@@ -101,12 +101,13 @@ def pytree_dataclass(cls: type[T]) -> type[T]:
             v = getattr(self, f.name)
             if f.name in spec and is_concrete(v):
                 object.__setattr__(self, f.name, as_f64(v, f.name, spec[f.name]))
-            elif not is_concrete(v) and not dataclasses.is_dataclass(v):
+            elif not is_concrete(v) and not getattr(v, "_ptauv_pytree", False):
                 concrete = False  # traced: validated already on the concrete input
         if concrete and hasattr(self, "_validate"):
             self._validate()
 
     cls.__post_init__ = __post_init__  # type: ignore[attr-defined]
+    cls._ptauv_pytree = True  # type: ignore[attr-defined]
     cls = dataclasses.dataclass(frozen=True)(cls)
     jax.tree_util.register_dataclass(cls)
     return cls

@@ -1,0 +1,104 @@
+"""Core simulator benchmark: compile time and throughput of the PD closed loop at dt = 1 ms.
+
+Prints compile time (cold, and with the persistent compilation cache warm, each in a fresh
+process), single-run throughput for a 100 s run, and batched throughput for several batch sizes.
+Run: ``python benchmarks/bench_core.py [--batches 1,64,1024,8192] [--batch-horizon 2.0]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def _compile_phase() -> None:
+    import jax
+
+    import ptauv
+    from ptauv.sim import _run_single
+
+    scn, cfg = ptauv.Scenario(), ptauv.SimConfig(t_final=100.0)
+    t0 = time.perf_counter()
+    _run_single.lower(scn, cfg).compile()
+    print(json.dumps({"compile_s": time.perf_counter() - t0, "jax": jax.__version__}))
+
+
+def compile_times() -> tuple[float, float]:
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, PTAUV_CACHE_DIR=cache)
+        out = []
+        for _ in range(2):
+            r = subprocess.run([sys.executable, __file__, "--compile-phase"], env=env,
+                               capture_output=True, text=True, check=True)
+            out.append(json.loads(r.stdout.strip().splitlines()[-1])["compile_s"])
+    return out[0], out[1]
+
+
+def _timeit(fn, repeat: int = 3) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--compile-phase", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--batches", default="1,64,1024,8192")
+    ap.add_argument("--batch-horizon", type=float, default=2.0, help="simulated seconds per run")
+    ap.add_argument("--single-horizon", type=float, default=100.0)
+    ap.add_argument("--skip-compile", action="store_true")
+    args = ap.parse_args()
+    if args.compile_phase:
+        _compile_phase()
+        return
+
+    import jax
+    import numpy as np
+
+    import ptauv
+    from ptauv._pytree import stack
+    from ptauv.sim import run_raw
+
+    print(f"# ptauv {ptauv.__version__}, jax {jax.__version__}, backend {jax.default_backend()}, "
+          f"{jax.devices()[0].device_kind}, python {platform.python_version()}, "
+          f"{os.cpu_count()} CPUs")
+    if not args.skip_compile:
+        cold, warm = compile_times()
+        print(f"compile time (single run, 100 s): cold {cold:.2f} s, warm cache {warm:.2f} s")
+
+    scn = ptauv.Scenario()
+    cfg = ptauv.SimConfig(t_final=args.single_horizon)
+    jax.block_until_ready(run_raw(scn, cfg))
+    dt_s = _timeit(lambda: jax.block_until_ready(run_raw(scn, cfg)))
+    print(f"single run: {cfg.n_steps} steps in {dt_s:.3f} s -> {cfg.n_steps / dt_s:,.0f} steps/s")
+
+    cfg_b = ptauv.SimConfig(t_final=args.batch_horizon, log_interval=args.batch_horizon / 10)
+    rng = np.random.default_rng(0)
+    for n in [int(b) for b in args.batches.split(",")]:
+        base = ptauv.Scenario()
+        batch = stack([base] * n)
+        eta0 = np.asarray(batch.eta0) + rng.uniform(-0.2, 0.2, (n, 5))
+        import dataclasses
+
+        batch = dataclasses.replace(batch, eta0=eta0)
+        t0 = time.perf_counter()
+        jax.block_until_ready(run_raw(batch, cfg_b, batched=True))
+        first = time.perf_counter() - t0
+        el = _timeit(lambda b=batch: jax.block_until_ready(run_raw(b, cfg_b, batched=True)),
+                     repeat=2)
+        steps = n * cfg_b.n_steps
+        print(f"batch {n:5d}: {steps:,} run-steps in {el:.3f} s -> {steps / el:,.0f} steps/s "
+              f"(first call incl. compile {first:.2f} s)")
+
+
+if __name__ == "__main__":
+    main()
