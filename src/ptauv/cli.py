@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -25,8 +26,8 @@ def version() -> None:
 
 
 @app.command()
-def demo(out: Path = typer.Option(Path("out/demo"), "--out", help="output directory"),
-         t_final: float = typer.Option(60.0, help="horizon [s]")) -> None:
+def demo(out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("out/demo"),
+         t_final: Annotated[float, typer.Option(help="horizon [s]")] = 60.0) -> None:
     """Computed-torque PD on the paper's spiral from initial state 1 (no faults): NetCDF + CSV."""
     from . import ActuatorParams, FaultSchedule, Scenario, SimConfig, simulate
     from .results import to_csv, to_netcdf

@@ -1,0 +1,131 @@
+"""Performance metrics of a run (SPEC section 9).
+
+All functions take NumPy arrays sampled on the logged time grid ``t`` [s] with a trailing DOF axis
+of 5 (order x, y, z, θ, ψ). Time resolution is the log interval: a settling time is the first
+logged instant after which the error stays inside the tolerance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+DEFAULT_TOL = (0.01, 0.01, 0.01, 0.005, 0.005)
+"""Settling tolerances: 1 cm in x, y, z and 0.005 rad in θ, ψ (SPEC section 9)."""
+
+
+def settling_time(t: np.ndarray, err: np.ndarray, tol: Sequence[float] = DEFAULT_TOL
+                  ) -> np.ndarray:
+    """Per-DOF earliest t after which |err| ≤ tol up to the end [s]; NaN if it never settles
+    (the error is outside the tolerance at the last sample) or the data are non-finite."""
+    t = np.asarray(t)
+    e = np.abs(np.asarray(err))
+    tol = np.asarray(tol, dtype=float)
+    out = np.full(e.shape[-1], np.nan)
+    for j in range(e.shape[-1]):
+        col = e[:, j]
+        outside = ~(col <= tol[j])  # NaN counts as outside
+        if not outside.any():
+            out[j] = t[0]
+            continue
+        last = int(np.nonzero(outside)[0][-1])
+        if last + 1 < len(t):
+            out[j] = t[last + 1]
+    return out
+
+
+def overall_settling_time(ts: np.ndarray) -> float:
+    """max over DOFs; NaN if any DOF never settles."""
+    ts = np.asarray(ts, dtype=float)
+    return float(np.nan) if np.any(np.isnan(ts)) else float(np.max(ts))
+
+
+def max_abs(x: np.ndarray) -> np.ndarray:
+    """Per-DOF max |x| over time."""
+    return np.nanmax(np.abs(np.asarray(x)), axis=0)
+
+
+def saturation_fraction(tau_c: np.ndarray, tau_max: Sequence[float]) -> np.ndarray:
+    """Per-DOF fraction of logged instants with |τ_c| > τ_max (the command is clipped)."""
+    return np.mean(np.abs(np.asarray(tau_c)) > np.asarray(tau_max), axis=0)
+
+
+def observer_error_max_after(t: np.ndarray, F_r: np.ndarray, f_l: np.ndarray,
+                             t0: float) -> np.ndarray:
+    """Per-DOF max |F_r − f_l| over t ≥ t0 [N or N·m]."""
+    sel = np.asarray(t) >= t0 - 1e-12
+    return np.nanmax(np.abs(np.asarray(F_r) - np.asarray(f_l))[sel], axis=0)
+
+
+def error_after(t: np.ndarray, err: np.ndarray, t_from: np.ndarray) -> tuple[np.ndarray,
+                                                                                np.ndarray]:
+    """Per-DOF (RMS, max) of |err| over t ≥ t_from[j]; NaN where t_from is NaN."""
+    t = np.asarray(t)
+    e = np.asarray(err)
+    rms = np.full(e.shape[-1], np.nan)
+    mx = np.full(e.shape[-1], np.nan)
+    for j, t0 in enumerate(np.asarray(t_from, dtype=float)):
+        if np.isnan(t0):
+            continue
+        col = e[t >= t0 - 1e-12, j]
+        rms[j] = float(np.sqrt(np.mean(col**2)))
+        mx[j] = float(np.max(np.abs(col)))
+    return rms, mx
+
+
+def chattering_index(t: np.ndarray, tau_c: np.ndarray, t_split: float = 5.0
+                     ) -> dict[str, np.ndarray]:
+    """Total variation of τ_c per second, per DOF, before and after ``t_split`` [N/s, N·m/s].
+
+    Computed on the logged samples: a coarse log interval under-reports fast oscillation.
+    """
+    t = np.asarray(t)
+    x = np.asarray(tau_c)
+    out = {}
+    for key, sel in (("early", t <= t_split + 1e-12), ("late", t >= t_split - 1e-12)):
+        ts, xs = t[sel], x[sel]
+        span = ts[-1] - ts[0] if len(ts) > 1 else np.nan
+        out[key] = np.sum(np.abs(np.diff(xs, axis=0)), axis=0) / span
+    return out
+
+
+def run_metrics(ds: Any, bound_s: float, tau_max: Sequence[float],
+                tol: Sequence[float] = DEFAULT_TOL, observer_t0: float = 0.0) -> dict[str, Any]:
+    """The SPEC section 9 metrics of a single-run Dataset as plain Python values."""
+    t = ds["time"].values
+    err = ds["eta_e"].transpose("time", "dof").values
+    tc = ds["tau_c"].transpose("time", "dof").values
+    ts_ = ds["tau_sat"].transpose("time", "dof").values
+    st = settling_time(t, err, tol)
+    overall = overall_settling_time(st)
+    rms, _ = error_after(t, err, st)
+    ch = chattering_index(t, tc)
+    m = {
+        "bound_s": float(bound_s),
+        "tolerance": list(map(float, tol)),
+        "settling_time_s": _lst(st),
+        "settling_time_overall_s": _num(overall),
+        "settled_within_bound": bool(np.isfinite(overall) and overall <= bound_s),
+        "max_abs_tau_commanded": _lst(max_abs(tc)),
+        "max_abs_tau_applied": _lst(max_abs(ts_)),
+        "tau_max": _lst(np.asarray(tau_max, dtype=float)),
+        "saturation_fraction": _lst(saturation_fraction(tc, tau_max)),
+        "observer_error_max_after_Tc0": _lst(observer_error_max_after(
+            t, ds["F_r"].transpose("time", "dof").values,
+            ds["f_l"].transpose("time", "dof").values, observer_t0)),
+        "final_abs_error": _lst(np.abs(err[-1])),
+        "rms_error_after_settling": _lst(rms),
+        "max_abs_error_after": _lst(error_after(t, err, np.full(5, bound_s))[1]),
+        "chattering_index": {"first_5s": _lst(ch["early"]), "after_5s": _lst(ch["late"])},
+    }
+    return m
+
+
+def _num(x: float) -> float | None:
+    return None if not np.isfinite(x) else float(x)
+
+
+def _lst(a: np.ndarray) -> list[float | None]:
+    return [_num(float(v)) for v in np.asarray(a, dtype=float)]
