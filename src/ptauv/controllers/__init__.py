@@ -2,7 +2,8 @@
 
 from .base import Controller
 from .pd import ComputedTorquePD
+from .smc import PTSlidingMode
 
-CONTROLLERS: dict[str, type] = {"pd": ComputedTorquePD}
+CONTROLLERS: dict[str, type] = {"pd": ComputedTorquePD, "smc": PTSlidingMode}
 
-__all__ = ["Controller", "ComputedTorquePD", "CONTROLLERS"]
+__all__ = ["Controller", "ComputedTorquePD", "PTSlidingMode", "CONTROLLERS"]

@@ -1,7 +1,15 @@
-"""Disturbance observers: the interface (:mod:`.base`) and implementations."""
+"""Disturbance observers: the interface (:mod:`.base`) and implementations (SPEC section 6)."""
 
 from .base import NoObserver, Observer
+from .paper import LevantObserver, NDObserver, PaperObserver, PTSMObserver
 
-OBSERVERS: dict[str, type] = {"none": NoObserver}
+OBSERVERS: dict[str, type] = {
+    "paper": PaperObserver,
+    "levant": LevantObserver,
+    "ptsmo": PTSMObserver,
+    "ndo": NDObserver,
+    "none": NoObserver,
+}
 
-__all__ = ["Observer", "NoObserver", "OBSERVERS"]
+__all__ = ["Observer", "NoObserver", "PaperObserver", "LevantObserver", "PTSMObserver",
+           "NDObserver", "OBSERVERS"]
