@@ -7,10 +7,21 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.table import Table
 
 app = typer.Typer(help="Predefined-time fault-tolerant AUV trajectory tracking (ptauv).",
                   no_args_is_help=True, add_completion=False)
 console = Console()
+err_console = Console(stderr=True)
+
+OutOpt = Annotated[Path, typer.Option("--out", "-o", help="output directory")]
+TFinalOpt = Annotated[float | None, typer.Option(
+    "--t-final", help="override the horizon [s] (e.g. a short smoke run)", min=0.001)]
+
+
+def _fail(msg: str) -> None:
+    err_console.print(f"[bold red]error:[/] {msg}", highlight=False)
+    raise typer.Exit(code=2)
 
 
 @app.command()
@@ -26,7 +37,75 @@ def version() -> None:
 
 
 @app.command()
-def demo(out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("out/demo"),
+def scenarios() -> None:
+    """List the preset scenarios shipped with ptauv."""
+    from .scenario import load_scenario, preset_names
+
+    for name in preset_names():
+        sf = load_scenario(name)
+        aux = getattr(sf.controller, "aux", None)
+        console.print(f"[bold]{name}[/]  controller={sf.controller.kind} "
+                      f"observer={sf.observer.kind}" + (f" aux={aux}" if aux else ""))
+        console.print(f"    {sf.description}", highlight=False)
+
+
+@app.command()
+def show(scenario: Annotated[str, typer.Argument(help="preset name or TOML file")]) -> None:
+    """Print the fully resolved configuration of a scenario (TOML, every key)."""
+    from .scenario import ScenarioError, load_scenario
+
+    try:
+        sf = load_scenario(scenario)
+    except ScenarioError as exc:
+        _fail(str(exc))
+    console.print(sf.to_toml(), highlight=False, markup=False)
+
+
+@app.command()
+def run(scenario: Annotated[str, typer.Argument(help="preset name or TOML scenario file")],
+        out: OutOpt = Path("out/run"), t_final: TFinalOpt = None) -> None:
+    """Simulate one scenario: DIR/results/NAME.nc + .csv, DIR/metrics.json, DIR/figures/."""
+    from .reproduce import run_and_write
+    from .scenario import ScenarioError, load_scenario
+    from .sim import SimulationDiverged
+
+    try:
+        sf = load_scenario(scenario)
+        with console.status(f"simulating {sf.name} …"):
+            r = run_and_write(sf, out, t_final)
+    except (ScenarioError, SimulationDiverged) as exc:
+        _fail(str(exc))
+    m = r.metrics
+    peaks = ", ".join(f"{x:.3g}" for x in m["max_abs_tau_commanded"])
+    console.print(f"{r.name}: overall settling {m['settling_time_overall_s']} s "
+                  f"(bound {m['bound_s']:g} s), max|τ_c| per DOF [{peaks}]")
+    console.print(f"wrote {out}/metrics.json, {out}/results/, {out}/figures/")
+
+
+@app.command()
+def reproduce(case: Annotated[str, typer.Argument(help="case1 (more cases follow)")],
+              out: OutOpt = Path("out/case1"), t_final: TFinalOpt = None,
+              progress: Annotated[bool, typer.Option(help="show a progress bar")] = True
+              ) -> None:
+    """Reproduce a case of the paper: figures, results, metrics.json and report.md."""
+    from .reproduce import metrics_table, reproduce_case1  # noqa: F401
+
+    cases = {"case1": reproduce_case1}
+    if case not in cases:
+        _fail(f"unknown case '{case}': choose one of {', '.join(cases)}")
+    doc = cases[case](out, t_final=t_final, progress=progress, log=console.print)
+    table = Table("run", "observer", "aux", "bound [s]", "settled [s]", "within bound",
+                  "max|τ_c| sway [N]")
+    for m in doc["runs"]:
+        table.add_row(m["name"], m["observer"], m["aux"], f"{m['bound_s']:g}",
+                      str(m["settling_time_overall_s"]), str(m["settled_within_bound"]),
+                      f"{m['max_abs_tau_commanded'][1]:.0f}")
+    console.print(table)
+    console.print(f"report: {out}/report.md")
+
+
+@app.command()
+def demo(out: OutOpt = Path("out/demo"),
          t_final: Annotated[float, typer.Option(help="horizon [s]")] = 60.0) -> None:
     """Computed-torque PD on the paper's spiral from initial state 1 (no faults): NetCDF + CSV."""
     from . import ActuatorParams, FaultSchedule, Scenario, SimConfig, simulate

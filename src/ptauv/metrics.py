@@ -70,6 +70,8 @@ def error_after(t: np.ndarray, err: np.ndarray, t_from: np.ndarray) -> tuple[np.
         if np.isnan(t0):
             continue
         col = e[t >= t0 - 1e-12, j]
+        if col.size == 0:
+            continue
         rms[j] = float(np.sqrt(np.mean(col**2)))
         mx[j] = float(np.max(np.abs(col)))
     return rms, mx

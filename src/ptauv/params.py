@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-import tomli_w
 
+from . import _toml
 from ._pytree import ParameterError, check, pytree_dataclass, to_plain
 
 _GRAVITY = 9.81
@@ -129,7 +129,7 @@ class VehicleParams:
 
     def save_toml(self, path: str | Path) -> None:
         """Write the parameter set as a ``[vehicle]`` TOML table."""
-        Path(path).write_text(tomli_w.dumps({"vehicle": self.to_dict()}))
+        Path(path).write_text(_toml.dumps({"vehicle": self.to_dict()}))
 
     @classmethod
     def load_toml(cls, path: str | Path) -> VehicleParams:

@@ -17,9 +17,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
+from . import _toml
 from ._pytree import ParameterError
 from .actuators import PAPER_TAU_MAX, ActuatorParams, FaultSchedule
 from .controllers import ComputedTorquePD, PTSlidingMode
@@ -258,8 +258,10 @@ class ScenarioFile(_Strict):
         return float("nan")
 
     def to_toml(self) -> str:
+        """The resolved configuration as TOML (every key, vehicle defaults filled in)."""
         data = self.model_dump(exclude_none=True)
-        return tomli_w.dumps(data)
+        data["vehicle"] = {**VehicleParams().to_dict(), **data["vehicle"]}
+        return _toml.dumps(data)
 
 
 def _section_of(field: str) -> str:

@@ -1,0 +1,124 @@
+"""Matplotlib figures of runs (PNG and SVG). Headless (Agg backend)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+POS_LABELS = ("$x_e$ [m]", "$y_e$ [m]", "$z_e$ [m]")
+ATT_LABELS = (r"$\theta_e$ [rad]", r"$\psi_e$ [rad]")
+DOF_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
+STYLES = ("-", "--", ":", "-.")
+
+
+def _save(fig: Any, path: Path) -> list[Path]:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    out = []
+    for ext in (".png", ".svg"):
+        p = path.with_suffix(ext)
+        fig.savefig(p, dpi=130, bbox_inches="tight")
+        out.append(p)
+    plt.close(fig)
+    return out
+
+
+def _vlines(ax: Any, marks: Sequence[tuple[float, str]]) -> None:
+    for x, label in marks:
+        if np.isfinite(x):
+            ax.axvline(x, color="k", lw=0.9, ls="--", alpha=0.7)
+            ax.text(x, 0.98, f" {label}", transform=ax.get_xaxis_transform(), va="top",
+                    ha="left", fontsize=8)
+
+
+def plot_errors(runs: Sequence[tuple[str, Any]], path: Path, title: str,
+                marks: Sequence[tuple[float, str]] = (), t_max: float | None = None
+                ) -> list[Path]:
+    """Position (x, y, z) and attitude (θ, ψ) tracking errors of one or more runs, overlaid
+    (one line style per run), with vertical lines at ``marks`` (e.g. T_c)."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    for k, (label, ds) in enumerate(runs):
+        t = ds["time"].values
+        e = ds["eta_e"].transpose("time", "dof").values
+        ls = STYLES[k % len(STYLES)]
+        suffix = f" ({label})" if len(runs) > 1 else ""
+        for j in range(3):
+            a1.plot(t, e[:, j], ls, color=DOF_COLORS[j], lw=1.3, label=POS_LABELS[j] + suffix)
+        for j in range(3, 5):
+            a2.plot(t, e[:, j], ls, color=DOF_COLORS[j], lw=1.3,
+                    label=ATT_LABELS[j - 3] + suffix)
+    for ax, lab in ((a1, "(a) position error [m]"), (a2, "(b) attitude error [rad]")):
+        ax.axhline(0, color="0.6", lw=0.6)
+        _vlines(ax, marks)
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=2 if len(runs) > 1 else 1, loc="upper right")
+    a2.set_xlabel("t [s]")
+    if t_max is not None:
+        a2.set_xlim(0, t_max)
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def plot_control(ds: Any, tau_max: Sequence[float], path: Path, title: str,
+                 t_max: float | None = None) -> list[Path]:
+    """Commanded τ_c (dashed) and applied sat(τ_c) (solid): forces and moments, with ±τ_max."""
+    t = ds["time"].values
+    tc = ds["tau_c"].transpose("time", "dof").values
+    ts = ds["tau_sat"].transpose("time", "dof").values
+    names = ("$X$", "$Y$", "$Z$", "$M$", "$N$")
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    for j in range(5):
+        ax = a1 if j < 3 else a2
+        ax.plot(t, tc[:, j], "--", color=DOF_COLORS[j], lw=1.0, label=f"{names[j]} commanded")
+        ax.plot(t, ts[:, j], "-", color=DOF_COLORS[j], lw=1.4, label=f"{names[j]} applied sat")
+        for sgn in (1, -1):
+            ax.axhline(sgn * tau_max[j], color=DOF_COLORS[j], lw=0.8, ls=":",
+                       label=r"$\pm\tau_{max}$" + f" {names[j]}" if sgn > 0 else None)
+    a1.set_ylabel("(a) force [N]")
+    a2.set_ylabel("(b) moment [N·m]")
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=3, loc="upper right")
+    lim = 1.6 * max(tau_max)
+    peak = np.nanmax(np.abs(tc))
+    if peak > lim:  # keep the limits readable; say what was clipped from view
+        a1.set_ylim(-lim, lim)
+        a1.text(0.01, 0.02, f"commanded peak {peak:.0f} (off scale)", transform=a1.transAxes,
+                fontsize=8)
+    a2.set_xlabel("t [s]")
+    if t_max is not None:
+        a2.set_xlim(0, t_max)
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def plot_observer(runs: Sequence[tuple[str, Any]], path: Path, title: str,
+                  marks: Sequence[tuple[float, str]] = (), t_max: float | None = None
+                  ) -> list[Path]:
+    """The observer's F_r against the true lumped disturbance f_l, one panel per DOF."""
+    fig, axes = plt.subplots(5, 1, figsize=(8, 9), sharex=True)
+    names = ("X [N]", "Y [N]", "Z [N]", "M [N·m]", "N [N·m]")
+    t0 = runs[0][1]["time"].values
+    f_l = runs[0][1]["f_l"].transpose("time", "dof").values
+    for j, ax in enumerate(axes):
+        ax.plot(t0, f_l[:, j], color="k", lw=2.0, alpha=0.5, label="true $f_l$")
+        for k, (label, ds) in enumerate(runs):
+            F = ds["F_r"].transpose("time", "dof").values
+            ax.plot(ds["time"].values, F[:, j], STYLES[k % len(STYLES)], lw=1.0,
+                    label=f"$F_r$ {label}")
+        _vlines(ax, marks)
+        ax.set_ylabel(names[j], fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=4, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    if t_max is not None:
+        axes[-1].set_xlim(0, t_max)
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
