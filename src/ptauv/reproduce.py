@@ -269,9 +269,9 @@ def case1_report(by: dict[str, RunResult], figs: dict[str, Path], out: Path) -> 
     L.append("### 1. Every DOF settles inside the predefined time T_c\n")
     for r in paper:
         m = r.metrics
+        verdict = "inside" if m["settled_within_bound"] else "NOT inside"
         L.append(f"- {r.name}: overall settling {_f(m['settling_time_overall_s'])} s against "
-                 f"T_c = {m['bound_s']:g} s — {'inside' if m['settled_within_bound'] else 'NOT inside'}"
-                 ".")
+                 f"T_c = {m['bound_s']:g} s — {verdict}.")
     ok = all(r.metrics["settled_within_bound"] for r in paper)
     L.append("\n**" + ("Reproduces" if ok else "Does not reproduce") + ".** "
              + ("All paper runs settle inside T_c, far inside it: the bound of Theorem 3 is "
