@@ -1,0 +1,85 @@
+"""The command-line interface end to end on short horizons."""
+
+import json
+
+from typer.testing import CliRunner
+
+from ptauv.cli import app
+
+runner = CliRunner()
+
+REQUIRED = ["name", "controller", "observer", "aux", "initial_state", "T_c", "bound_s",
+            "settling_time_s", "settling_time_overall_s", "settled_within_bound",
+            "max_abs_tau_commanded", "max_abs_tau_applied", "tau_max", "saturation_fraction",
+            "observer_error_max_after_Tc0", "final_abs_error", "rms_error_after_settling"]
+
+
+def _check_entry(m):
+    for key in REQUIRED:
+        assert key in m, key
+    for key in ("settling_time_s", "max_abs_tau_commanded", "max_abs_tau_applied", "tau_max",
+                "saturation_fraction", "observer_error_max_after_Tc0", "final_abs_error",
+                "rms_error_after_settling"):
+        assert len(m[key]) == 5, key
+    assert isinstance(m["settled_within_bound"], bool)
+
+
+def test_help_everywhere():
+    for args in ([], ["run"], ["reproduce"], ["scenarios"], ["show"]):
+        r = runner.invoke(app, args + ["--help"])
+        assert r.exit_code == 0, r.output
+        assert "Usage" in r.output
+
+
+def test_scenarios_and_show():
+    r = runner.invoke(app, ["scenarios"])
+    assert r.exit_code == 0 and "case1_ic2_tc20_noaux" in r.output
+    r = runner.invoke(app, ["show", "case1_ic1_tc15"])
+    assert r.exit_code == 0 and "[controller]" in r.output and "T_s = 10.0" in r.output
+    r = runner.invoke(app, ["show", "no_such_preset"])
+    assert r.exit_code == 2 and "no scenario file or preset" in r.output
+
+
+def test_run_end_to_end(tmp_path):
+    out = tmp_path / "o"
+    r = runner.invoke(app, ["run", "case1_ic1_tc15", "--out", str(out), "--t-final", "3"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["case"] == "custom" and len(doc["runs"]) == 1
+    _check_entry(doc["runs"][0])
+    assert (out / "results" / "case1_ic1_tc15.nc").is_file()
+    assert (out / "figures" / "case1_ic1_tc15_errors.png").is_file()
+
+
+def test_run_rejects_bad_file(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text('[simulation]\ndt = -1\n')
+    r = runner.invoke(app, ["run", str(p), "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2
+    assert "simulation.dt" in r.output
+
+
+def test_reproduce_case1_short(tmp_path):
+    out = tmp_path / "c1"
+    r = runner.invoke(app, ["reproduce", "case1", "--out", str(out), "--t-final", "4",
+                            "--no-progress"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["case"] == "case1"
+    names = [m["name"] for m in doc["runs"]]
+    assert "case1_ic1_tc15" in names and "case1_ic1_tc15_levant" in names
+    assert "case1_ic1_tc15_ptsmo" in names
+    for m in doc["runs"]:
+        _check_entry(m)
+    assert {m["observer"] for m in doc["runs"]} >= {"paper (oracle)", "levant", "ptsmo"}
+    for n in range(4, 10):
+        assert list((out / "figures").glob(f"fig{n}_*.png")), n
+        assert list((out / "figures").glob(f"fig{n}_*.svg")), n
+    report = (out / "report.md").read_text()
+    assert "Comparison with the paper's claims" in report and "oracle" in report
+    assert (out / "results" / "case1_ic2_tc20_noaux.csv").is_file()
+
+
+def test_unknown_case():
+    r = runner.invoke(app, ["reproduce", "case9"])
+    assert r.exit_code == 2
