@@ -5,8 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from ptauv import ActuatorParams, FaultSchedule, Scenario, SimConfig, SinusoidalDisturbance
-from ptauv import simulate
+from ptauv import (
+    ActuatorParams,
+    FaultSchedule,
+    Scenario,
+    SimConfig,
+    SinusoidalDisturbance,
+    simulate,
+)
 from ptauv.controllers import PTSlidingMode
 from ptauv.observers import LevantObserver, NDObserver, PaperObserver, PTSMObserver
 

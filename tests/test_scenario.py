@@ -26,7 +26,8 @@ def test_preset_values():
     scn, _ = load_scenario("case1_ic2_tc20_noaux").build()
     np.testing.assert_allclose(scn.eta0, [1.6, 0.7, -0.01, np.pi / 6, np.pi / 6])
     assert scn.controller.aux == "none"
-    assert scn.controller.T_s == pytest.approx(40 / 3) and scn.controller.T_f == pytest.approx(20 / 3)
+    assert scn.controller.T_s == pytest.approx(40 / 3)
+    assert scn.controller.T_f == pytest.approx(20 / 3)
     np.testing.assert_allclose(scn.actuator.fault.k, [0.2, 0.1, 0, 0.2, 0.2])
     assert load_scenario("case1_ic1_tc15").bound_s() == 15.0
 
