@@ -305,9 +305,10 @@ def case1_report(by: dict[str, RunResult], figs: dict[str, Path], out: Path) -> 
     applied_ok = all(x <= t * (1 + 1e-12) for r in paper
                      for x, t in zip(r.metrics["max_abs_tau_applied"], tau_max))
     L.append("\n**" + ("Does not reproduce" if over_aux else "Reproduces") + ".** "
-             "The paper's auxiliary system (eq 26) starts from χ1(0) = 0, and from there it stays "
-             "at 0: in its first branch d‖χ1‖²/dt ≤ 0, and χ1 = 0 is an equilibrium of the second "
-             "branch (‖χ1‖ ≤ χ10). It therefore never acts, and the runs with and without it are "
+             "The paper's auxiliary system (eq 26) starts from χ1(0) = 0, inside its second branch "
+             "(‖χ1‖ ≤ χ10), which does not contain the saturation deficit and has χ1 = 0 as its "
+             "equilibrium; so χ1 stays at 0 (and its first branch cannot make ‖χ1‖ grow either, "
+             "for k_χ1 ≥ ½). It therefore never acts, and the runs with and without it are "
              "the same. The *commanded* input exceeds the limits in both; the *applied* input "
              "sat(τ_c) is inside the limits in both "
              f"({'verified at every logged instant' if applied_ok else 'VIOLATED somewhere'}), "
