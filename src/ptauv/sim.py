@@ -42,6 +42,12 @@ PAPER_ETA0_IC1 = (0.5, 1.5, -0.05, math.pi / 18, math.pi / 9)
 PAPER_ETA0_IC2 = (1.6, 0.7, -0.01, math.pi / 6, math.pi / 6)
 
 FAIL_NONE, FAIL_NONFINITE, FAIL_PITCH = 0, 1, 2
+
+ORACLE_MAX_ITERATIONS = 40
+ORACLE_TOLERANCE = 1e-12
+"""The oracle observer's algebraic loop, for controllers not affine in F_r, is solved by fixed-point
+iteration τ ← command(F_known + f_l(sat τ)) until the relative change is below ORACLE_TOLERANCE
+(contraction ≈ max k for the paper's faults) or ORACLE_MAX_ITERATIONS is reached."""
 FAIL_LABELS = {FAIL_NONE: "ok", FAIL_NONFINITE: "non-finite state", FAIL_PITCH: "pitch limit"}
 
 
@@ -189,9 +195,7 @@ def closed_loop(scn: Scenario, t: Array, X: dict[str, Any],
             # τ = τ_pre − f_l(τ) = τ_pre + k sat(τ) + τ_a − d  →  closed form per DOF
             tau_c = solve_fault_loop(tau_c + tau_a - d, k, tau_max)
         else:
-            for _ in range(8):  # fixed-point iteration on F_r = F_known + f_l(τ_c)
-                F_it = F_known + lumped_disturbance(act, act.saturate(tau_c), d, t)
-                tau_c, outs = scn.controller.command(X["ctrl"], sig, veh, F_it)
+            tau_c, outs = _solve_oracle_loop(scn, X, sig, F_known, tau_c, outs, d, t)
     if tau_hold is not None:
         tau_c = jnp.where(update, tau_c, tau_hold)
     tau_sat = act.saturate(tau_c)
@@ -209,6 +213,27 @@ def closed_loop(scn: Scenario, t: Array, X: dict[str, Any],
     logged = {"eta_d": sig.eta_d, "eta_e": sig.eta_e, "tau_c": tau_c, "tau_sat": tau_sat,
               "tau_act": tau_act, "F_r": F_r, "f_l": f_l, "d": d, **outs}
     return dX, logged
+
+
+def _solve_oracle_loop(scn: Scenario, X: dict[str, Any], sig: Signals, F_known: Array,
+                       tau0: Array, outs0: dict[str, Array], d: Array, t: Array
+                       ) -> tuple[Array, dict[str, Array]]:
+    act = scn.actuator
+
+    def body(c: tuple) -> tuple:
+        i, tau, _, _ = c
+        F_it = F_known + lumped_disturbance(act, act.saturate(tau), d, t)
+        tau_new, outs = scn.controller.command(X["ctrl"], sig, scn.vehicle, F_it)
+        return i + 1, tau_new, tau, outs
+
+    def cond(c: tuple) -> Array:
+        i, tau, prev, _ = c
+        change = jnp.max(jnp.abs(tau - prev)) / (1.0 + jnp.max(jnp.abs(tau)))
+        return (i < ORACLE_MAX_ITERATIONS) & (change > ORACLE_TOLERANCE)
+
+    c0 = body((0, tau0, tau0, outs0))
+    _, tau, _, outs = jax.lax.while_loop(cond, body, c0)
+    return tau, outs
 
 
 def rk4_closed_loop(scn: Scenario, t: Array, X: Any, dt: float,

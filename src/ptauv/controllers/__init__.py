@@ -1,9 +1,11 @@
 """Controllers: the interface (:mod:`.base`) and implementations."""
 
 from .base import Controller
+from .backstepping import PTBackstepping
 from .pd import ComputedTorquePD
 from .smc import PTSlidingMode
 
-CONTROLLERS: dict[str, type] = {"pd": ComputedTorquePD, "smc": PTSlidingMode}
+CONTROLLERS: dict[str, type] = {"pd": ComputedTorquePD, "smc": PTSlidingMode,
+                                "backstepping": PTBackstepping}
 
-__all__ = ["Controller", "ComputedTorquePD", "PTSlidingMode", "CONTROLLERS"]
+__all__ = ["Controller", "ComputedTorquePD", "PTSlidingMode", "PTBackstepping", "CONTROLLERS"]
