@@ -1,7 +1,7 @@
 """Controllers: the interface (:mod:`.base`) and implementations."""
 
-from .base import Controller
 from .backstepping import PTBackstepping
+from .base import Controller
 from .pd import ComputedTorquePD
 from .smc import PTSlidingMode
 
