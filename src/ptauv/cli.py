@@ -83,20 +83,22 @@ def run(scenario: Annotated[str, typer.Argument(help="preset name or TOML scenar
 
 
 @app.command()
-def reproduce(case: Annotated[str, typer.Argument(help="case1 (more cases follow)")],
+def reproduce(case: Annotated[str, typer.Argument(help="case1, case2 or all")],
               out: OutOpt = Path("out/case1"), t_final: TFinalOpt = None,
               progress: Annotated[bool, typer.Option(help="show a progress bar")] = True
               ) -> None:
     """Reproduce a case of the paper: figures, results, metrics.json and report.md."""
-    from .reproduce import metrics_table, reproduce_case1  # noqa: F401
+    from .reproduce import reproduce_all, reproduce_case1, reproduce_case2
 
-    cases = {"case1": reproduce_case1}
+    cases = {"case1": reproduce_case1, "case2": reproduce_case2, "all": reproduce_all}
     if case not in cases:
         _fail(f"unknown case '{case}': choose one of {', '.join(cases)}")
     doc = cases[case](out, t_final=t_final, progress=progress, log=console.print)
+    runs = ([m for d in doc["cases"].values() for m in d["runs"]] if case == "all"
+            else doc["runs"])
     table = Table("run", "observer", "aux", "bound [s]", "settled [s]", "within bound",
                   "max|τ_c| sway [N]")
-    for m in doc["runs"]:
+    for m in runs:
         table.add_row(m["name"], m["observer"], m["aux"], f"{m['bound_s']:g}",
                       str(m["settling_time_overall_s"]), str(m["settled_within_bound"]),
                       f"{m['max_abs_tau_commanded'][1]:.0f}")

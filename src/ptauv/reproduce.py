@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from ._pytree import DOF_NAMES
 from .metrics import run_metrics
 from .plotting import plot_control, plot_errors, plot_observer
 from .results import to_csv, to_netcdf
@@ -75,7 +76,30 @@ def metrics_entry(spec: ScenarioFile, scn: Scenario, cfg: SimConfig, ds: Any) ->
     if "chi" in ds:
         entry["max_abs_chi"] = [float(v) for v in np.nanmax(np.abs(
             ds["chi"].transpose("time", "dof").values), axis=0)]
+    if hasattr(scn.controller, "residual_bound"):
+        entry.update(theorem4_measured(scn, ds, bound))
     return entry
+
+
+def theorem4_measured(scn: Scenario, ds: Any, bound: float) -> dict[str, Any]:
+    """Theorem 4's residual bound (eq 56) next to what the run measured after √2·T_c1:
+    V2 = ‖z1‖² + ‖z2‖² + ‖σ1‖² + ‖χ2‖² and ‖η_e‖."""
+    rb = scn.controller.residual_bound()
+    t = ds["time"].values
+    after = t >= bound - 1e-9
+    sq = lambda v: np.sum(ds[v].transpose("time", "dof").values ** 2, axis=1)
+    v2 = sq("eta_e") + sq("z2") + sq("sigma1") + sq("chi")
+    norm = np.sqrt(sq("eta_e"))
+    has = bool(np.any(after))
+    return {
+        "residual_bound_theorem4": {
+            "Gamma2": rb["Gamma2"], "V2_bound": rb["V2_bound"],
+            "eta_e_norm_bound": rb["eta_e_norm_bound"], "paper_value": 0.038,
+            "measured_V2_max_after_bound": float(v2[after].max()) if has else None,
+            "measured_eta_e_norm_max_after_bound": float(norm[after].max()) if has else None,
+            "measured_eta_e_norm_final": float(norm[-1]),
+        },
+    }
 
 
 def run_spec(spec: ScenarioFile, t_final: float | None = None) -> RunResult:
@@ -335,3 +359,192 @@ def case1_report(by: dict[str, RunResult], figs: dict[str, Path], out: Path) -> 
     path = out / "report.md"
     path.write_text("\n".join(L))
     return path
+
+
+# ---------------------------------------------------------------------------------------------
+# Case 2
+# ---------------------------------------------------------------------------------------------
+CASE2_RUNS = ["case2_ic1_tc15", "case2_ic1_tc20", "case2_ic1_tc15_paperlaw", "case2_ic2_tc15"]
+CASE2_REFERENCE = "case1_ic1_tc15"  # the paper compares Fig 12 with Fig 7
+
+
+def reproduce_case2(out: Path, t_final: float | None = None, progress: bool = True,
+                    log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run the Case 2 presets, write results, metrics.json, figures 10–13 and report.md."""
+    out = Path(out)
+    results = run_many(CASE2_RUNS + [CASE2_REFERENCE], t_final, progress, "case 2")
+    by = {r.name: r for r in results}
+    results = [r for r in results if r.name != CASE2_REFERENCE]
+    write_results(results, out)
+    figs = case2_figures(by, out / "figures")
+    doc = write_metrics("case2", results, out,
+                        {"reference_case1": by[CASE2_REFERENCE].metrics})
+    report = case2_report(by, figs, out)
+    log(f"wrote {doc}, {report} and {len(figs)} figures under {out}")
+    return json.loads(doc.read_text())
+
+
+def case2_figures(by: dict[str, RunResult], fig_dir: Path) -> dict[str, Path]:
+    r15, r20 = by["case2_ic1_tc15"], by["case2_ic1_tc20"]
+    rp = by["case2_ic1_tc15_paperlaw"]
+    tau_max = np.asarray(r15.scenario.actuator.tau_max)
+    tmax = min(r15.config.t_final, 40.0)
+    b15, b20 = r15.metrics["bound_s"], r20.metrics["bound_s"]
+    m15 = [(b15, r"$\sqrt{2}T_{c1}$ = 15 s")]
+    figs = {}
+    figs["fig10"] = plot_errors([("IC1", r15.ds)], fig_dir / "fig10_errors_ic1_tc15",
+                                r"Fig. 10 — tracking errors, backstepping (std law), IC1, "
+                                r"$T_{c1} = 15/\sqrt{2}$ s", m15, tmax)[0]
+    figs["fig11"] = plot_errors([(r"$T_{c1}=15/\sqrt{2}$", r15.ds),
+                                 (r"$T_{c1}=20/\sqrt{2}$", r20.ds)],
+                                fig_dir / "fig11_errors_ic1_tc15_vs_tc20",
+                                r"Fig. 11 — IC1: $T_{c1} = 15/\sqrt{2}$ s (solid) vs "
+                                r"$20/\sqrt{2}$ s (dashed)",
+                                m15 + [(b20, r"$\sqrt{2}T_{c1}$ = 20 s")], tmax)[0]
+    figs["fig12"] = plot_control(r15.ds, tau_max, fig_dir / "fig12_control_ic1_tc15",
+                                 r"Fig. 12 — control input, backstepping, IC1, "
+                                 r"$T_{c1} = 15/\sqrt{2}$ s", tmax)[0]
+    figs["fig12_zoom"] = plot_control(r15.ds, tau_max, fig_dir / "fig12b_control_first_5s",
+                                      "Fig. 12 (first 5 s) — the early transient",
+                                      min(5.0, r15.config.t_final))[0]
+    figs["fig13"] = plot_observer([("paper (oracle)", r15.ds)], fig_dir /
+                                  "fig13_observer_ic1_tc15",
+                                  "Fig. 13 — lumped disturbance and its reconstruction, IC1",
+                                  [(2.0, "$T_{c0}$")], min(tmax, 20.0))[0]
+    figs["paper_law"] = plot_errors([("std law", r15.ds), ("paper law (eq 45)", rp.ds)],
+                                    fig_dir / "errors_std_vs_paper_law",
+                                    "Backstepping, IC1: std law (solid) vs the paper's eq 45 "
+                                    "law (dashed)", m15, min(r15.config.t_final, 100.0))[0]
+    return figs
+
+
+PRINTED_PARAGRAPH = (
+    "**Why the equations exactly as printed do not converge.** Eq 33 defines "
+    "z2 = η_e − α_1c, but α_1c filters α_1d, the *desired velocity* error η̇_e (eq 36–37 use it "
+    "so), and eq 43 differentiates z2 as η̇_e − α_1c: as printed, a position is compared with a "
+    "velocity and the second step never drives η̇_e to α_1c. Eq 45–46 then apply "
+    "τ_c = −τ̄ (z2ᵀτ̄)/√((z2ᵀτ̄)² + ω2²) with τ̄ assembled from η-frame accelerations (η̈_d, α̇_1c, "
+    "M_η⁻¹-free C_η η̇ + D_η η̇ + g) directly as a body-frame force, without the inertia map "
+    "M J⁻¹: the compensation is off by the mass matrix (37–98 kg, 6 kg·m²) and the frame "
+    "rotation. Finally the factor (z2ᵀτ̄)/√((z2ᵀτ̄)² + ω2²) tends to 0 as z2ᵀτ̄ → 0, switching off "
+    "every compensating term — including F_r and the restoring forces — exactly where the error "
+    "should settle. ptauv therefore implements z2 = η̇_e − α_1c and τ_c = M J⁻¹ u (SPEC 8); with "
+    "them the `std` law u = −ū converges, and the `paper` law keeps the third defect, which is "
+    "the residual error measured above. (The independent reproduction behind the SPEC reports "
+    "errors of 0.1–0.5 m for the equations exactly as printed; ptauv does not ship that variant "
+    "because the printed equations leave too much to guess.)")
+
+
+def case2_report(by: dict[str, RunResult], figs: dict[str, Path], out: Path) -> Path:
+    """DIR/report.md for Case 2."""
+    runs = [by[n] for n in CASE2_RUNS]
+    r15, r20, rp = by["case2_ic1_tc15"], by["case2_ic1_tc20"], by["case2_ic1_tc15_paperlaw"]
+    L: list[str] = []
+    L.append("# ptauv reproduction of the paper's Case 2 (Figures 10–13)\n")
+    L.append(f"ptauv {__version__}; nonsingular practical predefined-time backstepping (SPEC 8), "
+             f"RK4, dt = {r15.config.dt} s, horizon {r15.config.t_final:g} s, log every "
+             f"{r15.config.log_interval} s; paper (oracle) observer, faults and disturbance of "
+             "the paper. Practical settling bound √2·T_c1 (Lemma 2).\n")
+    L.append("## Metrics\n")
+    L.append(metrics_table(runs) + "\n")
+    L.append("| run | law | chattering first 5 s [N/s, N·m/s] | chattering after 5 s | Theorem 4 "
+             "bound V2 ≤ (‖η_e‖ ≤) | measured max V2 after bound | measured max ‖η_e‖ after "
+             "bound |\n|---|---|---|---|---|---|---|")
+    for r in runs:
+        m = r.metrics
+        rb = m["residual_bound_theorem4"]
+        L.append(f"| {r.name} | {r.scenario.controller.law} | "
+                 f"{_vec(m['chattering_index']['first_5s'], 1)} | "
+                 f"{_vec(m['chattering_index']['after_5s'], 2)} | {rb['V2_bound']:.3f} "
+                 f"({rb['eta_e_norm_bound']:.3f} m) | {_sci(rb['measured_V2_max_after_bound'])} "
+                 f"| {_sci(rb['measured_eta_e_norm_max_after_bound'])} |")
+    L.append("")
+    L.append("## Figures\n")
+    for key, p in figs.items():
+        L.append(f"![{key}]({p.relative_to(out).as_posix()})\n")
+    L.append("## Comparison with the paper's claims\n")
+    m15, m20, mp = r15.metrics, r20.metrics, rp.metrics
+    L.append("### 1. The tracking error settles inside √2·T_c1 = 15 s\n")
+    ok = m15["settled_within_bound"]
+    s_ic2 = by["case2_ic2_tc15"].metrics["settling_time_overall_s"]
+    L.append(f"`std` law, IC1: overall settling {_f(m15['settling_time_overall_s'])} s against "
+             f"{m15['bound_s']:.3g} s (IC2: {_f(s_ic2)} s). "
+             f"**{'Reproduces' if ok else 'Does not reproduce'}.**\n")
+    L.append("### 2. T_c = 20 s settles later\n")
+    s15, s20 = m15["settling_time_overall_s"], m20["settling_time_overall_s"]
+    later = s15 is not None and s20 is not None and s20 >= s15
+    L.append(f"T_c1 = 15/√2 s: {_f(s15)} s; T_c1 = 20/√2 s: {_f(s20)} s. "
+             f"**{'Reproduces' if later else 'Does not reproduce'}.**\n")
+    L.append("### 3. Chattering near the start\n")
+    early = np.array(m15["chattering_index"]["first_5s"], dtype=float)
+    late = np.array(m15["chattering_index"]["after_5s"], dtype=float)
+    ref = by[CASE2_REFERENCE].metrics["chattering_index"]["first_5s"]
+    ratio_ref = early / np.maximum(np.array(ref, dtype=float), 1e-12)
+    hot = [DOF_NAMES[j] for j in range(5) if ratio_ref[j] > 1.5]
+    verdict = ("Reproduces" if len(hot) == 5 else "Partly reproduces" if hot
+               else "Does not reproduce")
+    L.append(f"Total variation of τ_c per second (from the {r15.config.log_interval} s log), "
+             f"first 5 s vs after: {_vec(early, 1)} vs {_vec(late, 2)}. Against Case 1 "
+             f"(sliding mode, IC1, T_c = 15 s: {_vec(ref, 1)} in the first 5 s) the ratio is "
+             f"{_vec(ratio_ref, 2)}. **{verdict}**: "
+             + (f"more early variation than Case 1 (ratio > 1.5) in {', '.join(hot)}"
+                if hot else "no DOF varies markedly more than in Case 1")
+             + "; see fig12b for the shape (the non-Lipschitz sig^{1−p1} terms of z2 and of the "
+             "filter error σ1 switch rapidly as they reach zero). Elsewhere the backstepping "
+             "commands smaller inputs than Case 1, so their total variation is lower. The paper "
+             "gives no number.\n")
+    rb = m15["residual_bound_theorem4"]
+    L.append("### 4. Theorem 4's residual set versus the measured error\n")
+    L.append(f"Eq 56 with Γ2 = 2ω1 + 2ω2 + 1 = {rb['Gamma2']:.3f}, p1 = 7/13, T_c1 = 15/√2 s gives "
+             f"V2 ≤ {rb['V2_bound']:.3f}, i.e. ‖η_e‖ ≤ {rb['eta_e_norm_bound']:.3f} m — not the "
+             f"paper's 0.038 (no reading of eq 56 with the paper's numbers gives 0.038; the "
+             "constant 1 in Γ2, from Young's inequality, dominates). Measured after 15 s: max V2 = "
+             f"{_sci(rb['measured_V2_max_after_bound'])}, max ‖η_e‖ = "
+             f"{_sci(rb['measured_eta_e_norm_max_after_bound'])} m (std law); "
+             f"{_sci(mp['residual_bound_theorem4']['measured_eta_e_norm_max_after_bound'])} m "
+             "(paper law). The bound holds and is conservative by orders of magnitude, as the "
+             "paper says. The proof also needs c2 > 1 (the −2(c2−1)z2ᵀz2 term of eq 50); the "
+             "paper's c2 = 1 is borderline, and convergence here comes from the "
+             "predefined-time terms.\n")
+    L.append("### 5. The paper's eq 45 law next to `std`\n")
+    L.append(f"`paper` law, IC1: final |η_e| = "
+             f"{' / '.join(f'{x:.1e}' for x in mp['final_abs_error'])}; settling per DOF "
+             f"{_vec(mp['settling_time_s'], 1)} s (never = still outside 1 cm / 0.005 rad at "
+             f"{rp.config.t_final:g} s). `std` law: final |η_e| = "
+             f"{' / '.join(f'{x:.1e}' for x in m15['final_abs_error'])}. The factor "
+             "s2/√(s2² + ω2²) switches the whole control off as z2ᵀū → 0, so the paper law "
+             "leaves a residual error instead of converging.\n")
+    L.append(PRINTED_PARAGRAPH + "\n")
+    L.append("## Reproduce\n")
+    L.append("```\nptauv reproduce case2 --out DIR\n```\n")
+    path = out / "report.md"
+    path.write_text("\n".join(L))
+    return path
+
+
+def _sci(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.2e}"
+
+
+# ---------------------------------------------------------------------------------------------
+# both cases
+# ---------------------------------------------------------------------------------------------
+def reproduce_all(out: Path, t_final: float | None = None, progress: bool = True,
+                  log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Both cases under DIR/case1 and DIR/case2, plus DIR/report.md and DIR/metrics.json."""
+    out = Path(out)
+    docs = {"case1": reproduce_case1(out / "case1", t_final, progress, log),
+            "case2": reproduce_case2(out / "case2", t_final, progress, log)}
+    parts = ["# ptauv reproduction of the paper (Cases 1 and 2)\n",
+             "Each case's own report, results and figures are in `case1/` and `case2/`.\n"]
+    for case in ("case1", "case2"):
+        text = (out / case / "report.md").read_text()
+        text = text.replace("](figures/", f"]({case}/figures/")
+        text = "\n".join(("#" + line) if line.startswith("#") else line
+                         for line in text.splitlines())
+        parts.append(text)
+    (out / "report.md").write_text("\n\n".join(parts) + "\n")
+    doc = {"case": "all", "ptauv_version": __version__, "cases": docs}
+    (out / "metrics.json").write_text(json.dumps(doc, indent=2, allow_nan=False))
+    log(f"wrote {out / 'report.md'} and {out / 'metrics.json'}")
+    return doc

@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 from . import _toml
 from ._pytree import ParameterError
 from .actuators import PAPER_TAU_MAX, ActuatorParams, FaultSchedule
-from .controllers import ComputedTorquePD, PTSlidingMode
+from .controllers import ComputedTorquePD, PTBackstepping, PTSlidingMode
 from .disturbances import SinusoidalDisturbance
 from .metrics import DEFAULT_TOL
 from .observers import LevantObserver, NDObserver, NoObserver, PaperObserver, PTSMObserver
@@ -144,6 +144,29 @@ class SMCSection(_Strict):
                              k_chi=self.k_chi, chi0=self.chi0, eps=self.eps, aux=self.aux)
 
 
+class BacksteppingSection(_Strict):
+    kind: Literal["backstepping"]
+    c1: Pos = 1.0
+    c2: Pos = 1.0
+    T1: Pos = 0.1
+    T_c1: Pos = 15.0 / math.sqrt(2.0)
+    T_c: Pos | None = Field(None, description="if set, the practical settling bound √2·T_c1 "
+                                                "[s]: T_c1 = T_c/√2")
+    p1: Pexp = 7.0 / 13.0
+    omega1: Pos = 1e-3
+    omega2: Pos = 1e-3
+    k_chi: NonNeg = 2.0
+    chi0: Pos = 0.05
+    law: Literal["std", "paper"] = "std"
+    aux: Literal["paper", "none"] = "paper"
+
+    def build(self) -> PTBackstepping:
+        kw = self.model_dump(exclude={"kind", "T_c"})
+        if self.T_c is not None:
+            kw["T_c1"] = self.T_c / math.sqrt(2.0)
+        return PTBackstepping(**kw)
+
+
 class PDSection(_Strict):
     kind: Literal["pd"]
     kp: _vec(default=(4.0,) * 5, ge=0)  # type: ignore[valid-type]
@@ -205,7 +228,8 @@ class MetricsSection(_Strict):
     tol: _vec(default=DEFAULT_TOL, gt=0)  # type: ignore[valid-type]
 
 
-ControllerSection = Annotated[SMCSection | PDSection, Field(discriminator="kind")]
+ControllerSection = Annotated[SMCSection | BacksteppingSection | PDSection,
+                              Field(discriminator="kind")]
 ObserverSection = Annotated[PaperObsSection | LevantObsSection | PTSMOSection | NDOSection
                             | NoObsSection, Field(discriminator="kind")]
 ReferenceSection = Annotated[SpiralRef | CircleRef | LineRef, Field(discriminator="kind")]
@@ -251,9 +275,10 @@ class ScenarioFile(_Strict):
         return scn, cfg
 
     def bound_s(self) -> float:
-        """The predefined settling bound of the controller [s] (NaN for the PD baseline)."""
+        """The predefined settling bound of the controller [s]: T_s + T_f (SMC), √2·T_c1
+        (backstepping), NaN for the PD baseline."""
         c = self.controller
-        if isinstance(c, SMCSection):
+        if isinstance(c, (SMCSection, BacksteppingSection)):
             return float(c.build().bound())
         return float("nan")
 
