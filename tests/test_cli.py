@@ -83,3 +83,25 @@ def test_reproduce_case1_short(tmp_path):
 def test_unknown_case():
     r = runner.invoke(app, ["reproduce", "case9"])
     assert r.exit_code == 2
+
+
+def test_reproduce_case2_and_all_short(tmp_path):
+    out = tmp_path / "all"
+    r = runner.invoke(app, ["reproduce", "all", "--out", str(out), "--t-final", "3",
+                            "--no-progress"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["case"] == "all" and set(doc["cases"]) == {"case1", "case2"}
+    c2 = json.loads((out / "case2" / "metrics.json").read_text())
+    assert c2["case"] == "case2"
+    for m in c2["runs"]:
+        _check_entry(m)
+        assert len(m["chattering_index"]["first_5s"]) == 5
+        rb = m["residual_bound_theorem4"]
+        assert rb["V2_bound"] > 0 and rb["paper_value"] == 0.038
+    assert any(m["name"] == "case2_ic1_tc15_paperlaw" for m in c2["runs"])
+    for n in range(10, 14):
+        assert list((out / "case2" / "figures").glob(f"fig{n}_*.png")), n
+    report = (out / "report.md").read_text()
+    assert "Case 1" in report and "Case 2" in report and "case2/figures/" in report
+    assert "exactly as printed" in (out / "case2" / "report.md").read_text()
