@@ -27,12 +27,18 @@ def _check_T(T: float, name: str = "T") -> None:
         raise ParameterError(name, T, "T > 0 s (finite)", "a predefined time")
 
 
+def _pow(safe: Array, p: Array | float) -> Array:
+    """safe**p for safe > 0 as exp(p·log(safe)): about twice as fast as XLA's generic pow when
+    the exponent is a traced value (measured on x86-64, see benchmarks/RESULTS.md)."""
+    return jnp.exp(p * jnp.log(safe))
+
+
 def abs_pow(x: Array, p: Array | float) -> Array:
     """|x|^p with a finite value and zero gradient at x = 0 (for p > 0)."""
     ax = jnp.abs(x)
     nz = ax > 0
     safe = jnp.where(nz, ax, 1.0)
-    return jnp.where(nz, safe**p, 0.0)
+    return jnp.where(nz, _pow(safe, p), 0.0)
 
 
 def sig(x: Array, a: Array | float) -> Array:
@@ -45,7 +51,7 @@ def sig_pair(x: Array, p: Array | float) -> tuple[Array, Array, Array]:
     ax = jnp.abs(x)
     nz = ax > 0
     safe = jnp.where(nz, ax, 1.0)
-    pw_safe = safe**p
+    pw_safe = _pow(safe, p)
     pw = jnp.where(nz, pw_safe, 0.0)
     return jnp.where(nz, x / pw_safe, 0.0), x * pw, pw
 
@@ -64,7 +70,7 @@ def phi(x: Array, p: Array | float, eps: Array | float = 1e-3) -> Array:
     ax = jnp.abs(x)
     outer = ax >= eps
     safe = jnp.where(outer, ax, 1.0)
-    big = jnp.sign(x) * safe ** (1.0 - p)
+    big = jnp.sign(x) * _pow(safe, 1.0 - p)
     em = eps ** (-p)
     small = (1.0 + p) * em * x - p * em / eps * x * ax
     return jnp.where(outer, big, small)
@@ -75,7 +81,7 @@ def dphi(x: Array, p: Array | float, eps: Array | float = 1e-3) -> Array:
     ax = jnp.abs(x)
     outer = ax >= eps
     safe = jnp.where(outer, ax, 1.0)
-    big = (1.0 - p) * safe ** (-p)
+    big = (1.0 - p) * _pow(safe, -p)
     em = eps ** (-p)
     small = (1.0 + p) * em - 2.0 * p * em / eps * ax
     return jnp.where(outer, big, small)
@@ -83,16 +89,27 @@ def dphi(x: Array, p: Array | float, eps: Array | float = 1e-3) -> Array:
 
 def phi_pair(x: Array, p: Array | float, eps: Array | float = 1e-3) -> tuple[Array, Array]:
     """(φ(x), φ'(x)) sharing one power evaluation."""
+    f, d, _, _ = phi_sig_set(x, p, eps)
+    return f, d
+
+
+def phi_sig_set(x: Array, p: Array | float, eps: Array | float = 1e-3
+                ) -> tuple[Array, Array, Array, Array]:
+    """(φ(x), φ'(x), sig^{1+p}(x), |x|^p) from a single power evaluation (the sliding surface
+    needs all four)."""
     ax = jnp.abs(x)
+    nz = ax > 0
+    safe = jnp.where(nz, ax, 1.0)
+    pw_safe = _pow(safe, p)  # |x|^p
+    pw = jnp.where(nz, pw_safe, 0.0)
     outer = ax >= eps
-    safe = jnp.where(outer, ax, 1.0)
-    pw = safe ** (-p)  # |x|^{-p}
+    inv = 1.0 / pw_safe  # |x|^{-p} where x ≠ 0
     em = eps ** (-p)
-    f_big = x * pw
-    d_big = (1.0 - p) * pw
+    f_big = x * inv
+    d_big = (1.0 - p) * inv
     f_small = (1.0 + p) * em * x - p * em / eps * x * ax
     d_small = (1.0 + p) * em - 2.0 * p * em / eps * ax
-    return jnp.where(outer, f_big, f_small), jnp.where(outer, d_big, d_small)
+    return (jnp.where(outer, f_big, f_small), jnp.where(outer, d_big, d_small), x * pw, pw)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ from jax import Array
 from .._pytree import ParameterError, check, pytree_dataclass, static_field, to_plain
 from ..params import VehicleParams
 from ..plant import M_eta_inv_mul, body_command
-from ..pt import phi_pair, pt_term, sig_pair
+from ..pt import phi_sig_set, pt_term
 from ..signals import Signals
 
 AUX_MODES = ("paper", "antiwindup", "none")
@@ -89,8 +89,7 @@ class PTSlidingMode:
         """(S, the η̇_e-multiplier of Ṡ's nonlinear part) for error η_e and its rate."""
         k_f = jnp.pi / (2.0 * self.p2 * self.T_f)
         c5 = 5.0 ** (self.p2 / 2.0)
-        ph, dph = phi_pair(eta_e, self.p2, self.eps)
-        _, hi, pw = sig_pair(eta_e, self.p2)
+        ph, dph, hi, pw = phi_sig_set(eta_e, self.p2, self.eps)
         S = deta_e + self.C1 * eta_e + k_f * (ph + c5 * hi)
         gain = k_f * (dph + c5 * (1.0 + self.p2) * pw)
         return S, gain
