@@ -93,36 +93,40 @@ def chattering_index(t: np.ndarray, tau_c: np.ndarray, t_split: float = 5.0
     return out
 
 
-def run_metrics(ds: Any, bound_s: float, tau_max: Sequence[float],
-                tol: Sequence[float] = DEFAULT_TOL, observer_t0: float = 0.0) -> dict[str, Any]:
-    """The SPEC section 9 metrics of a single-run Dataset as plain Python values."""
-    t = ds["time"].values
-    err = ds["eta_e"].transpose("time", "dof").values
-    tc = ds["tau_c"].transpose("time", "dof").values
-    ts_ = ds["tau_sat"].transpose("time", "dof").values
-    st = settling_time(t, err, tol)
+def metrics_from_arrays(t: np.ndarray, eta_e: np.ndarray, tau_c: np.ndarray,
+                        tau_sat: np.ndarray, F_r: np.ndarray, f_l: np.ndarray, bound_s: float,
+                        tau_max: Sequence[float], tol: Sequence[float] = DEFAULT_TOL,
+                        observer_t0: float = 0.0) -> dict[str, Any]:
+    """The SPEC section 9 metrics of one run from its (time, dof) arrays, as plain Python values
+    (None for NaN: never settled / no data)."""
+    st = settling_time(t, eta_e, tol)
     overall = overall_settling_time(st)
-    rms, _ = error_after(t, err, st)
-    ch = chattering_index(t, tc)
-    m = {
+    rms, _ = error_after(t, eta_e, st)
+    ch = chattering_index(t, tau_c)
+    return {
         "bound_s": float(bound_s),
         "tolerance": list(map(float, tol)),
         "settling_time_s": _lst(st),
         "settling_time_overall_s": _num(overall),
         "settled_within_bound": bool(np.isfinite(overall) and overall <= bound_s),
-        "max_abs_tau_commanded": _lst(max_abs(tc)),
-        "max_abs_tau_applied": _lst(max_abs(ts_)),
+        "max_abs_tau_commanded": _lst(max_abs(tau_c)),
+        "max_abs_tau_applied": _lst(max_abs(tau_sat)),
         "tau_max": _lst(np.asarray(tau_max, dtype=float)),
-        "saturation_fraction": _lst(saturation_fraction(tc, tau_max)),
-        "observer_error_max_after_Tc0": _lst(observer_error_max_after(
-            t, ds["F_r"].transpose("time", "dof").values,
-            ds["f_l"].transpose("time", "dof").values, observer_t0)),
-        "final_abs_error": _lst(np.abs(err[-1])),
+        "saturation_fraction": _lst(saturation_fraction(tau_c, tau_max)),
+        "observer_error_max_after_Tc0": _lst(observer_error_max_after(t, F_r, f_l, observer_t0)),
+        "final_abs_error": _lst(np.abs(eta_e[-1])),
         "rms_error_after_settling": _lst(rms),
-        "max_abs_error_after": _lst(error_after(t, err, np.full(5, bound_s))[1]),
+        "max_abs_error_after": _lst(error_after(t, eta_e, np.full(5, bound_s))[1]),
         "chattering_index": {"first_5s": _lst(ch["early"]), "after_5s": _lst(ch["late"])},
     }
-    return m
+
+
+def run_metrics(ds: Any, bound_s: float, tau_max: Sequence[float],
+                tol: Sequence[float] = DEFAULT_TOL, observer_t0: float = 0.0) -> dict[str, Any]:
+    """The SPEC section 9 metrics of a single-run Dataset (see :func:`metrics_from_arrays`)."""
+    get = lambda v: ds[v].transpose("time", "dof").values
+    return metrics_from_arrays(ds["time"].values, get("eta_e"), get("tau_c"), get("tau_sat"),
+                               get("F_r"), get("f_l"), bound_s, tau_max, tol, observer_t0)
 
 
 def _num(x: float) -> float | None:

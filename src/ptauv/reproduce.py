@@ -14,12 +14,12 @@ import numpy as np
 from . import __version__
 from ._pytree import DOF_NAMES
 from .metrics import run_metrics
+from .observers import error_window_start
 from .plotting import plot_control, plot_errors, plot_observer
 from .results import to_csv, to_netcdf
 from .scenario import ScenarioFile, load_scenario
 from .sim import Scenario, SimConfig, simulate
 
-PAPER_T_C0 = 2.0
 OBSERVER_LABELS = {"paper": "paper (oracle)", "levant": "levant", "ptsmo": "ptsmo",
                    "ndo": "ndo", "none": "none"}
 
@@ -53,9 +53,7 @@ def metrics_entry(spec: ScenarioFile, scn: Scenario, cfg: SimConfig, ds: Any) ->
     ctrl = spec.controller
     obs = spec.observer
     bound = spec.bound_s()
-    # observer error is measured after the observer's T_c0, or the paper's 2 s for observers
-    # without one, so that all observers are compared over the same window
-    t_c0 = float(getattr(scn.observer, "T_c0", PAPER_T_C0))
+    t_c0 = error_window_start(scn.observer)
     m = run_metrics(ds, bound, np.asarray(scn.actuator.tau_max), spec.metrics.tol,
                     observer_t0=t_c0)
     entry: dict[str, Any] = {
