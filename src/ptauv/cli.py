@@ -106,6 +106,44 @@ def reproduce(case: Annotated[str, typer.Argument(help="case1, case2 or all")],
     console.print(f"report: {out}/report.md")
 
 
+@app.command("sweep")
+def sweep_cmd(
+    sweep_file: Annotated[Path, typer.Argument(help="sweep TOML file")],
+    out: OutOpt = Path("out/sweep"),
+    workers: Annotated[int | None, typer.Option(
+        help="LocalCluster worker processes (default: one per core; 0 = in this process)",
+        min=0)] = None,
+    scheduler: Annotated[str | None, typer.Option(
+        help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786")] = None,
+    resume: Annotated[bool, typer.Option(help="complete an interrupted sweep in --out")] = False,
+    only: Annotated[str | None, typer.Option(
+        help="re-run one run id alone (writes DIR/only/ID/ with its scenario file)")] = None,
+    progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+) -> None:
+    """Monte Carlo sweep: chunked vmapped batches on Dask, resumable Parquet results, summary."""
+    from .scenario import ScenarioError
+    from .sweep import SweepError, load_sweep, run_one, run_sweep
+
+    try:
+        sw = load_sweep(sweep_file)
+        if only:
+            r = run_one(sw, only, out)
+            console.print(f"{only}: overall settling {r.metrics['settling_time_overall_s']} s "
+                          f"(bound {r.metrics['bound_s']:g} s); wrote {out}/only/{only}/")
+            return
+        console.print(f"sweep {sw.spec.name}: {sw.n_runs} runs in {len(sw.chunks())} chunks "
+                      f"({len(sw.cells)} grid cell(s))")
+        table = run_sweep(sw, out, workers=workers, scheduler=scheduler, resume=resume,
+                          progress=progress, log=console.print)
+    except (SweepError, ScenarioError) as exc:
+        _fail(str(exc))
+    except KeyboardInterrupt:
+        raise typer.Exit(code=130) from None
+    if table is not None:
+        console.print(f"{table['within_bound'].mean():.3f} of {len(table)} runs settled within "
+                      f"the bound; summary: {out}/summary.md")
+
+
 @app.command()
 def demo(out: OutOpt = Path("out/demo"),
          t_final: Annotated[float, typer.Option(help="horizon [s]")] = 60.0) -> None:
