@@ -7,6 +7,7 @@ logged instant after which the error stays inside the tolerance.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -42,9 +43,19 @@ def overall_settling_time(ts: np.ndarray) -> float:
     return float(np.nan) if np.any(np.isnan(ts)) else float(np.max(ts))
 
 
+def _nanmax0(x: np.ndarray) -> np.ndarray:
+    """max over axis 0 ignoring NaN; NaN (no warning) where a column is all NaN or empty."""
+    x = np.asarray(x, dtype=float)
+    if x.shape[0] == 0:
+        return np.full(x.shape[1:], np.nan)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmax(x, axis=0)
+
+
 def max_abs(x: np.ndarray) -> np.ndarray:
-    """Per-DOF max |x| over time."""
-    return np.nanmax(np.abs(np.asarray(x)), axis=0)
+    """Per-DOF max |x| over time (NaN samples, e.g. after a failure, are ignored)."""
+    return _nanmax0(np.abs(np.asarray(x)))
 
 
 def saturation_fraction(tau_c: np.ndarray, tau_max: Sequence[float]) -> np.ndarray:
@@ -56,7 +67,7 @@ def observer_error_max_after(t: np.ndarray, F_r: np.ndarray, f_l: np.ndarray,
                              t0: float) -> np.ndarray:
     """Per-DOF max |F_r − f_l| over t ≥ t0 [N or N·m]."""
     sel = np.asarray(t) >= t0 - 1e-12
-    return np.nanmax(np.abs(np.asarray(F_r) - np.asarray(f_l))[sel], axis=0)
+    return _nanmax0(np.abs(np.asarray(F_r) - np.asarray(f_l))[sel])
 
 
 def error_after(t: np.ndarray, err: np.ndarray, t_from: np.ndarray) -> tuple[np.ndarray,
