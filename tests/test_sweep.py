@@ -198,6 +198,7 @@ def test_dask_localcluster_equals_inprocess(small_inprocess, tmp_path):
     ('base = "case1_ic1_tc15"', 'base = "nope"'),
     ('trajectories = ["c01-s000002"]', 'trajectories = ["c09-s000002"]'),
     ("seed = 11", "seeed = 11"),
+    ("radius = [0.5, 0.5, 0.1, 0.2, 0.2]", "radius = [0.5, 0.5, 0.1, 1.6, 0.2]"),
 ])
 def test_invalid_sweep_files(tmp_path, patch, fragment):
     p = _sweep_file(tmp_path, SMALL.replace(patch, fragment))

@@ -23,6 +23,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 import os
 import tomllib
 from collections.abc import Callable, Iterator, Sequence
@@ -353,7 +354,31 @@ def sweep_from_dict(raw: dict[str, Any], source: str = "<dict>",
     sweep = Sweep(spec, base, _build_cells(spec, base), source)
     for rid in spec.trajectories:
         sweep.parse_id(rid)
+    _check_pitch_range(sweep)
     return sweep
+
+
+def _check_pitch_range(sweep: Sweep) -> None:
+    """Reject sampling that could start a run at |θ(0)| ≥ 90° (J is singular there)."""
+    ini = sweep.spec.sample.initial
+    if ini.kind == "fixed":
+        return
+    spread = ini.half_width[3] if ini.kind == "box" else ini.radius[3]
+    field = "half_width[3]" if ini.kind == "box" else "radius[3]"
+    if isinstance(ini.around, list):
+        centres = [c[3] for c in ini.around]
+    elif ini.around == "reference":
+        centres = []
+        for cell in range(len(sweep.cells)):
+            scn, _ = parse_scenario(_strip(copy.deepcopy(sweep.cells[cell]))).build()
+            centres.append(float(np.asarray(scn.reference(0.0)[0])[3]))
+    else:
+        centres = [sweep.base["initial"]["eta0"][3]]
+    worst = max(abs(c) for c in centres) + spread
+    if worst >= math.pi / 2:
+        raise SweepError(f"sample.initial.{field} = {spread}: initial pitch could reach "
+                         f"{math.degrees(worst):.1f}° around θ = {max(centres, key=abs):.4f} rad; "
+                         "allowed |θ(0)| < 90° (J(η) is singular at cos θ = 0)")
 
 
 # ---------------------------------------------------------------------------------------------
