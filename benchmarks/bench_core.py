@@ -8,6 +8,7 @@ Run: ``python benchmarks/bench_core.py [--batches 1,64,1024,8192] [--batch-horiz
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -56,6 +57,8 @@ def main() -> None:
     ap.add_argument("--batch-horizon", type=float, default=2.0, help="simulated seconds per run")
     ap.add_argument("--single-horizon", type=float, default=100.0)
     ap.add_argument("--skip-compile", action="store_true")
+    ap.add_argument("--case1", action=argparse.BooleanOptionalAction, default=True,
+                    help="also time the Case 1 closed loop (sliding mode + oracle observer)")
     args = ap.parse_args()
     if args.compile_phase:
         _compile_phase()
@@ -87,8 +90,6 @@ def main() -> None:
         base = ptauv.Scenario()
         batch = stack([base] * n)
         eta0 = np.asarray(batch.eta0) + rng.uniform(-0.2, 0.2, (n, 5))
-        import dataclasses
-
         batch = dataclasses.replace(batch, eta0=eta0)
         t0 = time.perf_counter()
         jax.block_until_ready(run_raw(batch, cfg_b, batched=True))
@@ -98,6 +99,23 @@ def main() -> None:
         steps = n * cfg_b.n_steps
         print(f"batch {n:5d}: {steps:,} run-steps in {el:.3f} s -> {steps / el:,.0f} steps/s "
               f"(first call incl. compile {first:.2f} s)")
+
+    if args.case1:
+        from ptauv.scenario import load_scenario
+
+        scn1, _ = load_scenario("case1_ic1_tc15").build()
+        cfg1 = ptauv.SimConfig(t_final=args.single_horizon)
+        jax.block_until_ready(run_raw(scn1, cfg1))
+        el = _timeit(lambda: jax.block_until_ready(run_raw(scn1, cfg1)))
+        print(f"Case 1 closed loop (SMC + oracle observer), single 100 s run: {el:.3f} s -> "
+              f"{cfg1.n_steps / el:,.0f} steps/s")
+        for n in (64, 1024):
+            batch = dataclasses.replace(stack([scn1] * n), eta0=np.asarray(
+                stack([scn1] * n).eta0) + rng.uniform(-0.2, 0.2, (n, 5)))
+            jax.block_until_ready(run_raw(batch, cfg_b, batched=True))
+            el = _timeit(lambda b=batch: jax.block_until_ready(run_raw(b, cfg_b, batched=True)),
+                         repeat=2)
+            print(f"Case 1 closed loop, batch {n:5d}: {n * cfg_b.n_steps / el:,.0f} steps/s")
 
 
 if __name__ == "__main__":

@@ -188,6 +188,18 @@ def test_dask_localcluster_equals_inprocess(small_inprocess, tmp_path):
     assert man["n_chunks"] == 4
 
 
+def test_scheduler_address_path(small_inprocess, tmp_path):
+    from dask.distributed import LocalCluster
+
+    _, _, table = small_inprocess
+    sw = load_sweep(_sweep_file(tmp_path))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        t = run_sweep(sw, tmp_path / "s", scheduler=cluster.scheduler_address, progress=False,
+                      log=lambda s: None)
+    pd.testing.assert_frame_equal(t, table)
+
+
 @pytest.mark.parametrize("patch,fragment", [
     ("runs = 6", "runs = 0"),
     ("chunk_size = 4", "chunk_size = -1"),

@@ -652,11 +652,14 @@ class _Bar:
             )
 
             self.prog = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
-                                 TextColumn("runs"), TextColumn("{task.fields[rate]}"),
-                                 TimeElapsedColumn(), TextColumn("left"),
-                                 TimeRemainingColumn())
+                                 TextColumn("runs · {task.fields[chunks]} chunks ·"),
+                                 TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
+                                 TextColumn("left"), TimeRemainingColumn())
             self.prog.start()
-            self.task = self.prog.add_task("sweep", total=n_runs, rate="")
+            self.n_chunks = n_chunks
+            self.chunks_done = 0
+            self.task = self.prog.add_task("sweep", total=n_runs, rate="",
+                                           chunks=f"0/{n_chunks}")
             import time
 
             self._t0 = time.perf_counter()
@@ -668,8 +671,10 @@ class _Bar:
         import time
 
         self._done += runs
+        self.chunks_done += 1
         rate = self._done / max(time.perf_counter() - self._t0, 1e-9)
-        self.prog.update(self.task, advance=runs, rate=f"{rate:.1f} runs/s")
+        self.prog.update(self.task, advance=runs, rate=f"{rate:.1f} runs/s",
+                         chunks=f"{self.chunks_done}/{self.n_chunks}")
 
     def close(self) -> None:
         if self.prog is not None:
