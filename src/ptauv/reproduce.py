@@ -179,18 +179,30 @@ CASE1_PAPER_RUNS = ["case1_ic1_tc15", "case1_ic2_tc15", "case1_ic1_tc20", "case1
 CASE1_EXTRA_RUNS = ["case1_ic1_tc15_levant", "case1_ic1_tc15_ptsmo", "case1_ic1_tc15_antiwindup"]
 
 
+def _reproduce(case: str, names: Sequence[str], figures: Callable[..., dict[str, Path]],
+               report: Callable[..., Path], out: Path, t_final: float | None, progress: bool,
+               log: Callable[[str], None], reference: str | None = None) -> dict[str, Any]:
+    """The shared pipeline of a case: run the presets, write results, figures, metrics.json
+    and report.md. A ``reference`` run is simulated for comparison but not part of the case's
+    results (its metrics go under ``reference_case1``)."""
+    out = Path(out)
+    results = run_many(list(names) + ([reference] if reference else []), t_final, progress, case)
+    by = {r.name: r for r in results}
+    results = [r for r in results if r.name != reference]
+    write_results(results, out)
+    figs = figures(by, out / "figures")
+    extra = {"reference_case1": by[reference].metrics} if reference else None
+    doc = write_metrics(case, results, out, extra)
+    path = report(by, figs, out)
+    log(f"wrote {doc}, {path} and {len(figs)} figures under {out}")
+    return json.loads(doc.read_text())
+
+
 def reproduce_case1(out: Path, t_final: float | None = None, progress: bool = True,
                     log: Callable[[str], None] = print) -> dict[str, Any]:
     """Run every Case 1 preset, write results, metrics.json, figures 4–9 and report.md."""
-    out = Path(out)
-    results = run_many(CASE1_PAPER_RUNS + CASE1_EXTRA_RUNS, t_final, progress, "case 1")
-    by = {r.name: r for r in results}
-    write_results(results, out)
-    figs = case1_figures(by, out / "figures")
-    doc = write_metrics("case1", results, out)
-    report = case1_report(by, figs, out)
-    log(f"wrote {doc}, {report} and {len(figs)} figures under {out}")
-    return json.loads(doc.read_text())
+    return _reproduce("case1", CASE1_PAPER_RUNS + CASE1_EXTRA_RUNS, case1_figures,
+                      case1_report, out, t_final, progress, log)
 
 
 def case1_figures(by: dict[str, RunResult], fig_dir: Path) -> dict[str, Path]:
@@ -369,17 +381,8 @@ CASE2_REFERENCE = "case1_ic1_tc15"  # the paper compares Fig 12 with Fig 7
 def reproduce_case2(out: Path, t_final: float | None = None, progress: bool = True,
                     log: Callable[[str], None] = print) -> dict[str, Any]:
     """Run the Case 2 presets, write results, metrics.json, figures 10–13 and report.md."""
-    out = Path(out)
-    results = run_many(CASE2_RUNS + [CASE2_REFERENCE], t_final, progress, "case 2")
-    by = {r.name: r for r in results}
-    results = [r for r in results if r.name != CASE2_REFERENCE]
-    write_results(results, out)
-    figs = case2_figures(by, out / "figures")
-    doc = write_metrics("case2", results, out,
-                        {"reference_case1": by[CASE2_REFERENCE].metrics})
-    report = case2_report(by, figs, out)
-    log(f"wrote {doc}, {report} and {len(figs)} figures under {out}")
-    return json.loads(doc.read_text())
+    return _reproduce("case2", CASE2_RUNS, case2_figures, case2_report, out, t_final,
+                      progress, log, reference=CASE2_REFERENCE)
 
 
 def case2_figures(by: dict[str, RunResult], fig_dir: Path) -> dict[str, Path]:
