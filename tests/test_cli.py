@@ -40,6 +40,19 @@ def test_scenarios_and_show():
     assert r.exit_code == 2 and "no scenario file or preset" in r.output
 
 
+def test_show_prints_valid_toml_that_runs(tmp_path):
+    import tomllib
+
+    r = runner.invoke(app, ["show", "case2_ic1_tc15_paperlaw"])
+    assert r.exit_code == 0
+    data = tomllib.loads(r.output)  # long descriptions must not be wrapped
+    assert data["controller"]["law"] == "paper"
+    p = tmp_path / "s.toml"
+    p.write_text(r.output)
+    r = runner.invoke(app, ["run", str(p), "--out", str(tmp_path / "o"), "--t-final", "1"])
+    assert r.exit_code == 0, r.output
+
+
 def test_run_end_to_end(tmp_path):
     out = tmp_path / "o"
     r = runner.invoke(app, ["run", "case1_ic1_tc15", "--out", str(out), "--t-final", "3"])

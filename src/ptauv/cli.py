@@ -58,7 +58,7 @@ def show(scenario: Annotated[str, typer.Argument(help="preset name or TOML file"
         sf = load_scenario(scenario)
     except ScenarioError as exc:
         _fail(str(exc))
-    console.print(sf.to_toml(), highlight=False, markup=False)
+    typer.echo(sf.to_toml(), nl=False)  # raw: valid TOML, never wrapped
 
 
 @app.command()
@@ -99,8 +99,9 @@ def reproduce(case: Annotated[str, typer.Argument(help="case1, case2 or all")],
     table = Table("run", "observer", "aux", "bound [s]", "settled [s]", "within bound",
                   "max|τ_c| sway [N]")
     for m in runs:
-        table.add_row(m["name"], m["observer"], m["aux"], f"{m['bound_s']:g}",
-                      str(m["settling_time_overall_s"]), str(m["settled_within_bound"]),
+        st = m["settling_time_overall_s"]
+        table.add_row(m["name"], m["observer"], m["aux"], f"{m['bound_s']:.3g}",
+                      "never" if st is None else f"{st:.3g}", str(m["settled_within_bound"]),
                       f"{m['max_abs_tau_commanded'][1]:.0f}")
     console.print(table)
     console.print(f"report: {out}/report.md")
