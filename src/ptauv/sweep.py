@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -247,9 +248,7 @@ class Sweep:
             centre = dr["eta0_centre"]
             if centre is None:
                 if self.spec.sample.initial.around == "reference":
-                    sf = parse_scenario(copy.deepcopy(d))
-                    scn, _ = sf.build()
-                    centre = np.asarray(scn.reference(0.0)[0])
+                    centre = self.reference_centres[cell]
                 else:
                     centre = np.asarray(d["initial"]["eta0"], dtype=float)
             d["initial"]["eta0"] = (np.asarray(centre) + dr["eta0_offset"]).tolist()
@@ -263,6 +262,15 @@ class Sweep:
 
     def scenario_file(self, cell: int, sample: int) -> ScenarioFile:
         return parse_scenario(self.scenario_dict(cell, sample), self.run_id(cell, sample))
+
+    @functools.cached_property
+    def reference_centres(self) -> tuple[np.ndarray, ...]:
+        """η_d(0) of each cell's reference (the centre for ``around = "reference"``)."""
+        out = []
+        for cell in self.cells:
+            scn, _ = parse_scenario(_strip(copy.deepcopy(cell))).build()
+            out.append(np.asarray(scn.reference(0.0)[0]))
+        return tuple(out)
 
     def grid_values(self, cell: int) -> dict[str, Any]:
         return dict(self.cells[cell].get("_grid", {}))
@@ -368,10 +376,7 @@ def _check_pitch_range(sweep: Sweep) -> None:
     if isinstance(ini.around, list):
         centres = [c[3] for c in ini.around]
     elif ini.around == "reference":
-        centres = []
-        for cell in range(len(sweep.cells)):
-            scn, _ = parse_scenario(_strip(copy.deepcopy(sweep.cells[cell]))).build()
-            centres.append(float(np.asarray(scn.reference(0.0)[0])[3]))
+        centres = [float(c[3]) for c in sweep.reference_centres]
     else:
         centres = [sweep.base["initial"]["eta0"][3]]
     worst = max(abs(c) for c in centres) + spread
