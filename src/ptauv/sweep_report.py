@@ -52,30 +52,41 @@ def _fig_ratio_hist(table: pd.DataFrame, path: Path) -> Path:
 
 
 def _fig_dependence(table: pd.DataFrame, path: Path, grid_cols: list[str]) -> Path:
-    fig, axes = plt.subplots(1, len(DEPENDENCE), figsize=(4 * len(DEPENDENCE), 3.4),
-                             sharey=True)
-    groups = table.groupby(grid_cols) if grid_cols else [((), table)]
-    for ax, (col, label) in zip(axes, DEPENDENCE):
+    """Fraction within the bound (top) and median settling/bound (bottom) per octile bin of each
+    swept quantity, one line per grid cell."""
+    fig, axes = plt.subplots(2, len(DEPENDENCE), figsize=(4 * len(DEPENDENCE), 6.2),
+                             sharey="row", squeeze=False)
+    groups = list(table.groupby(grid_cols)) if grid_cols else [((), table)]
+    for j, (col, label) in enumerate(DEPENDENCE):
+        top, bottom = axes[0, j], axes[1, j]
         for key, sub in groups:
             x = sub[col].to_numpy(dtype=float)
+            wb = sub["within_bound"].to_numpy(dtype=float)
+            ratio = sub["ratio_overall"].to_numpy(dtype=float)
+            lab = ", ".join(map(str, key if isinstance(key, tuple) else (key,))) or "all"
             if np.ptp(x) == 0:
-                ax.plot([x[0]], [sub["within_bound"].mean()], "o")
+                top.plot([x[0]], [wb.mean()], "o", label=lab)
+                bottom.plot([x[0]], [np.nanmedian(ratio)], "o")
                 continue
             edges = np.unique(np.quantile(x, np.linspace(0, 1, 9)))
             idx = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, len(edges) - 2)
-            wb = sub["within_bound"].to_numpy(dtype=float)
-            frac = [wb[idx == b].mean() if np.any(idx == b) else np.nan
-                    for b in range(len(edges) - 1)]
+            bins = range(len(edges) - 1)
+            frac = [wb[idx == b].mean() if np.any(idx == b) else np.nan for b in bins]
+            med = [np.nanmedian(ratio[idx == b]) if np.any(np.isfinite(ratio[idx == b]))
+                   else np.nan for b in bins]
             mid = 0.5 * (edges[:-1] + edges[1:])
-            lab = ", ".join(map(str, key if isinstance(key, tuple) else (key,))) or "all"
-            ax.plot(mid, frac, "o-", ms=3, label=lab)
-        ax.set_xlabel(label, fontsize=8)
-        ax.set_ylim(-0.05, 1.05)
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("fraction within bound")
+            top.plot(mid, frac, "o-", ms=3, label=lab)
+            bottom.plot(mid, med, "o-", ms=3)
+        top.set_ylim(-0.05, 1.05)
+        bottom.axhline(1.0, color="k", ls="--", lw=0.8)
+        bottom.set_xlabel(label, fontsize=8)
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("fraction within bound")
+    axes[1, 0].set_ylabel("median settling / bound")
     if grid_cols:
-        axes[0].legend(fontsize=7)
-    fig.suptitle("Fraction of runs settling within the bound, by swept parameter (octile bins)")
+        axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Dependence on the swept parameters (octile bins)")
     fig.tight_layout()
     return _save(fig, path)
 
