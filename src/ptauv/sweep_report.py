@@ -65,8 +65,9 @@ def _fig_dependence(table: pd.DataFrame, path: Path, grid_cols: list[str]) -> Pa
             ratio = sub["ratio_overall"].to_numpy(dtype=float)
             lab = ", ".join(map(str, key if isinstance(key, tuple) else (key,))) or "all"
             if np.ptp(x) == 0:
+                fin = ratio[np.isfinite(ratio)]
                 top.plot([x[0]], [wb.mean()], "o", label=lab)
-                bottom.plot([x[0]], [np.nanmedian(ratio)], "o")
+                bottom.plot([x[0]], [np.median(fin) if fin.size else np.nan], "o")
                 continue
             edges = np.unique(np.quantile(x, np.linspace(0, 1, 9)))
             idx = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, len(edges) - 2)
