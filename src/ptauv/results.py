@@ -16,10 +16,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import xarray as xr
 
 from ._pytree import DOF_NAMES
-from .sim import FAIL_LABELS, FAIL_NONE, SimConfig, _diverged
+from .sim import FAIL_LABELS, FAIL_NONE, SimConfig, failure_quantity, state_labels
 
 _UNITS = {
     "eta": "m, m, m, rad, rad (NED position, pitch, yaw)",
@@ -56,10 +57,11 @@ def to_dataset(raw: dict[str, Any], cfg: SimConfig, scenarios: Sequence[Any],
             a[mask & bad[:, None]] = np.nan
         dims = ("run", "time", "dof") if a.ndim == 3 else ("run", "time")
         data_vars[key] = (dims, a, {"units": _UNITS.get(key, "")})
-    quantities = []
-    for i, scn in enumerate(scenarios):
-        quantities.append("" if codes[i] == FAIL_NONE else
-                          _diverged(raw, cfg, scn, i).quantity)
+    # one structure per batch: the state labels are the same for every run
+    labels = state_labels(scenarios[0]) if np.any(codes != FAIL_NONE) else []
+    quantities = ["" if codes[i] == FAIL_NONE else
+                  failure_quantity(int(codes[i]), int(raw["fail_index"][i]), cfg, labels)
+                  for i in range(len(scenarios))]
     data_vars["status"] = (("run",), codes, {"meaning": json.dumps(FAIL_LABELS)})
     data_vars["fail_time"] = (("run",), fail_t, {"units": "s"})
     data_vars["fail_quantity"] = (("run",), np.array(quantities, dtype=object))
@@ -102,7 +104,6 @@ def to_csv(ds: xr.Dataset, path: str | Path) -> Path:
     variable and DOF (``eta_e_x`` …)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    cols: dict[str, np.ndarray] = {}
     single = "run" not in ds.dims
     runs = [None] if single else list(ds["run"].values)
     rows = []
@@ -117,13 +118,9 @@ def to_csv(ds: xr.Dataset, path: str | Path) -> Path:
                     cols[f"{name}_{dof}"] = var.transpose("time", "dof").values[:, j]
             else:
                 cols[name] = var.values
-        import pandas as pd
-
         df = pd.DataFrame(cols)
         if r is not None:
             df.insert(0, "run", r)
         rows.append(df)
-    import pandas as pd
-
     pd.concat(rows).to_csv(path, index=False, float_format="%.12e")
     return path

@@ -350,8 +350,9 @@ def _resolve(data: dict[str, Any], where: Path | None, seen: tuple[str, ...] = (
     return _merge(parent, data)
 
 
-def format_validation_error(exc: ValidationError, source: str) -> str:
-    lines = [f"invalid scenario {source}:"]
+def format_validation_error(exc: ValidationError, source: str, what: str = "scenario") -> str:
+    """One line per error: the field's dotted path, the value given and what is allowed."""
+    lines = [f"invalid {what} {source}:"]
     for err in exc.errors():
         loc = ".".join(str(x) for x in err["loc"])
         if err["type"] == "extra_forbidden":

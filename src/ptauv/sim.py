@@ -15,7 +15,6 @@ quantity, while :func:`simulate_batch` flags the failing runs and returns the ot
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Sequence
 from functools import partial
@@ -354,7 +353,7 @@ def simulate(scn: Scenario, cfg: SimConfig | None = None, *, raise_on_failure: b
     raw = jax.tree_util.tree_map(lambda a: np.asarray(a)[None], raw)
     ds = to_dataset(raw, cfg, [scn], [name])
     if raise_on_failure and int(raw["fail_code"][0]) != FAIL_NONE:
-        raise _diverged(raw, cfg, scn, 0, single=True)
+        raise _diverged(raw, cfg, 0, str(ds["fail_quantity"].values[0]), None)
     return ds.isel(run=0)
 
 
@@ -383,20 +382,17 @@ def simulate_batch(scenarios: Sequence[Scenario] | Scenario, cfg: SimConfig | No
     return to_dataset(raw, cfg, items, names)
 
 
-def _diverged(raw: dict[str, Any], cfg: SimConfig, scn: Scenario, i: int,
-              single: bool = False) -> SimulationDiverged:
+def failure_quantity(code: int, index: int, cfg: SimConfig, labels: Sequence[str]) -> str:
+    """The quantity that stopped a run: the pitch limit, or the first non-finite state
+    component named by ``labels`` (from :func:`state_labels`)."""
+    if code == FAIL_PITCH:
+        return f"eta[3] (theta): |θ| ≥ {cfg.pitch_limit_deg}°"
+    return labels[index] if index < len(labels) else f"state[{index}]"
+
+
+def _diverged(raw: dict[str, Any], cfg: SimConfig, i: int, quantity: str,
+              run: int | None) -> SimulationDiverged:
     code = int(raw["fail_code"][i])
     t = float(raw["fail_step"][i]) * cfg.dt
-    labels = state_labels(scn)
-    idx = int(raw["fail_index"][i])
-    if code == FAIL_PITCH:
-        quantity = f"eta[3] (theta): |θ| ≥ {cfg.pitch_limit_deg}°"
-    else:
-        quantity = labels[idx] if idx < len(labels) else f"state[{idx}]"
     state = {k: np.asarray(v[i]) for k, v in raw["final"].items() if k in ("eta", "nu")}
-    return SimulationDiverged(t, quantity, FAIL_LABELS[code], state, None if single else i)
-
-
-def scenario_json(scn: Scenario) -> str:
-    """JSON text of a scenario's resolved parameters (stored in result attributes)."""
-    return json.dumps(scn.to_dict())
+    return SimulationDiverged(t, quantity, FAIL_LABELS[code], state, run)

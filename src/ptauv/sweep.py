@@ -27,7 +27,7 @@ import json
 import math
 import os
 import tomllib
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -334,8 +334,7 @@ def sweep_from_dict(raw: dict[str, Any], source: str = "<dict>",
     try:
         spec = SweepFile.model_validate(raw)
     except ValidationError as exc:
-        raise SweepError(format_validation_error(exc, source).replace("scenario", "sweep", 1)
-                         ) from None
+        raise SweepError(format_validation_error(exc, source, "sweep")) from None
     base_ref = spec.base
     try:
         if base_ref in preset_names():
@@ -685,11 +684,6 @@ class _Bar:
         if self.prog is not None:
             self.prog.stop()
             self.prog = None
-
-
-def iter_chunk_tables(out: Path) -> Iterator[pd.DataFrame]:
-    for p in sorted((Path(out) / CHUNK_DIR).glob("chunk-*.parquet")):
-        yield pd.read_parquet(p)
 
 
 __all__ = ["SweepError", "SweepFile", "Sweep", "sweep", "load_sweep", "sweep_from_dict",

@@ -71,12 +71,8 @@ class PTSlidingMode:
         check("chi0", self.chi0, lambda v: v > 0, "chi0 > 0")
         check("eps", self.eps, lambda v: v > 0, "eps > 0")
 
-    @property
-    def T_c(self) -> Any:
-        """Predefined settling bound T_s + T_f [s]."""
-        return self.T_s + self.T_f
-
     def bound(self) -> float:
+        """Predefined settling bound T_c = T_s + T_f [s]."""
         return float(self.T_s + self.T_f)
 
     def init_state(self, sig: Signals, vehicle: VehicleParams) -> dict[str, Array]:
