@@ -1,14 +1,19 @@
-"""JAX configuration shared by every ptauv entry point.
+"""JAX configuration: the float64 policy and the persistent compilation cache.
 
-ptauv's numerics are float64 throughout. Importing :mod:`ptauv` enables x64 mode and, unless the
-environment says otherwise, the persistent XLA compilation cache so that a second process does not
-pay the compile time again.
+**float64 policy.** ptauv's numerics are float64 throughout: importing :mod:`ptauv` enables JAX's
+x64 mode (``jax_enable_x64``), as documented in the README and ``docs/api.md``; every result is
+checked to be float64 (a ``TypeError`` otherwise), and Dask workers assert it before they run.
+This is the one global JAX setting ptauv changes on import.
+
+**Compilation cache.** Importing ptauv does not touch JAX's cache settings. The ``ptauv`` command
+calls :func:`enable_compilation_cache` (so a second invocation does not compile again); library
+users may call it too.
 
 Environment variables
 ---------------------
 ``PTAUV_CACHE_DIR``
-    Directory of the persistent compilation cache (default ``~/.cache/ptauv/jax``).
-    Set to an empty string to disable the cache.
+    Directory of the persistent compilation cache used by :func:`enable_compilation_cache`
+    (default ``~/.cache/ptauv/jax``). Set to an empty string to disable the cache.
 """
 
 from __future__ import annotations
@@ -30,10 +35,9 @@ def default_cache_dir() -> Path | None:
 
 
 def enable_compilation_cache(path: str | Path | None = None) -> Path | None:
-    """Point JAX's persistent compilation cache at ``path`` (default: :func:`default_cache_dir`).
-
-    Returns the directory in use, or ``None`` when caching is disabled.
-    """
+    """Point JAX's persistent compilation cache at ``path`` (default: :func:`default_cache_dir`)
+    and cache every compiled program (a closed loop compiles in about a second, under JAX's
+    default minimum). Returns the directory in use, or ``None`` when caching is disabled."""
     target = Path(path) if path is not None else default_cache_dir()
     if target is None:
         return None
@@ -42,7 +46,6 @@ def enable_compilation_cache(path: str | Path | None = None) -> Path | None:
     except OSError:
         return None
     jax.config.update("jax_compilation_cache_dir", str(target))
-    # cache even the quick compiles: a closed loop compiles in about a second
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     return target
@@ -53,6 +56,3 @@ def assert_x64() -> None:
     if not jax.config.read("jax_enable_x64"):
         raise RuntimeError(
             "ptauv requires jax_enable_x64=True; import ptauv before creating arrays")
-
-
-enable_compilation_cache()

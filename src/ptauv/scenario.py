@@ -1,308 +1,325 @@
-"""TOML scenario files, validated by pydantic (unknown keys rejected), and the shipped presets.
+"""Scenario files: TOML, validated against a schema derived from the blocks, and the presets.
 
-A scenario file has the tables ``[simulation]``, ``[vehicle]``, ``[actuator]`` (with
-``[actuator.fault]``), ``[disturbance]``, ``[reference]``, ``[initial]``, ``[controller]``,
-``[observer]`` and ``[metrics]``, plus top-level ``name``, ``description`` and optionally
-``base`` — a preset name or a path (relative to the file) whose values this file overrides
-(tables merge key by key; a table that names a different ``kind`` replaces the base's table).
-Every table and key is optional; defaults are the paper's Case 1 (SPEC sections 2–7).
+A scenario file has the top-level keys ``schema_version`` (1; absent means 1), ``name``,
+``description``, ``base`` (a preset name or a path relative to the file whose values this file
+overrides: tables merge key by key, and a table that names a different ``kind`` replaces the
+base's table) and ``plugins`` (modules or ``.py`` files that register third-party blocks), and
+the tables
+
+=================  ===========================================================================
+``[simulation]``   :class:`~ptauv.sim.SimConfig`
+``[vehicle]``      :class:`~ptauv.model.VehicleParams`
+``[actuator]``     :class:`~ptauv.model.ActuatorParams` with ``[actuator.fault]``
+``[disturbance]``  a registered disturbance (``kind``)
+``[reference]``    a registered reference (``kind``)
+``[initial]``      ``eta0`` and ``nu0`` of :class:`~ptauv.sim.Scenario`
+``[controller]``   a registered controller (``kind``)
+``[observer]``     a registered observer (``kind``)
+``[metrics]``      :class:`~ptauv.sim.metrics.MetricsConfig`
+=================  ===========================================================================
+
+Every key is optional; an empty file is ``Scenario()`` with ``SimConfig()``: the paper's Case 1.
+The keys, defaults, ranges and error messages of each table come from its block's declarations
+(:mod:`ptauv.blocks`), so a new field or range appears here without a second edit. Errors name the
+field as written in the file (``controller.T_s``), the value and what is allowed.
 """
 
 from __future__ import annotations
 
 import copy
-import math
+import dataclasses
+import functools
+import re
 import tomllib
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, create_model
 
-from . import _toml
-from ._pytree import ParameterError
-from .actuators import PAPER_TAU_MAX, ActuatorParams, FaultSchedule
-from .controllers import ComputedTorquePD, PTBackstepping, PTSlidingMode
-from .disturbances import SinusoidalDisturbance
-from .metrics import DEFAULT_TOL
-from .observers import LevantObserver, NDObserver, NoObserver, PaperObserver, PTSMObserver
-from .params import VehicleParams
-from .references import Circle, Line, Spiral
-from .sim import PAPER_ETA0_IC1, Scenario, SimConfig
+from . import _toml, registry
+from .blocks import Option, Param, ParameterError, fields_of, to_plain
+from .model.actuators import ActuatorParams
+from .model.params import VehicleParams
+from .sim.loop import Scenario, SimConfig
+from .sim.metrics import MetricsConfig
+
+SCHEMA_VERSION = 1
+"""The scenario-file format version this ptauv writes and reads (files without it are 1)."""
+
+TOP_KEYS = ("schema_version", "name", "description", "base", "plugins")
+PLAIN_TABLES: dict[str, type] = {"simulation": SimConfig, "vehicle": VehicleParams,
+                                 "actuator": ActuatorParams, "metrics": MetricsConfig}
+REGISTRY_TABLES: tuple[str, ...] = ("disturbance", "reference", "controller", "observer")
+INITIAL_FIELDS = ("eta0", "nu0")
+NAME_PATTERN = r"^[A-Za-z0-9_.\-]+$"
 
 
 class ScenarioError(ValueError):
-    """A scenario file is invalid. The message lists each bad field, the value and what is
-    allowed."""
+    """A scenario file is invalid. The message lists each bad field (as written in the file),
+    the value and what is allowed."""
 
 
+def default_kind(table: str) -> str:
+    """The kind a ``[table]`` without ``kind`` means: that of the default :class:`Scenario`."""
+    return type(getattr(Scenario(), table)).kind
+
+
+# ---------------------------------------------------------------------------------------------
+# the schema, derived from the blocks
+# ---------------------------------------------------------------------------------------------
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-def _vec(*, default: Any, **constraints: Any) -> Any:
-    item = Annotated[float, Field(allow_inf_nan=False, **constraints)]
-    return Annotated[list[item], Field(min_length=5, max_length=5, default=list(default))]
+def _param_type(spec: Param) -> tuple[Any, Any]:
+    desc = spec.doc + (f" [{spec.unit_text()}]" if spec.unit_text() else "")
+    elem = Annotated[float, Field(allow_inf_nan=False, **spec.bounds())]
+    if spec.size is None:
+        typ: Any = Annotated[float, Field(allow_inf_nan=False, description=desc,
+                                          **spec.bounds())]
+        default = spec.default
+    else:
+        typ = Annotated[list[elem], Field(min_length=spec.size, max_length=spec.size,
+                                          description=desc)]
+        default = list(spec.default)
+    if spec.optional:
+        typ = typ | None
+    return typ, default
 
 
-_Z5 = (0.0,) * 5
-Fin = Annotated[float, Field(allow_inf_nan=False)]
+def _option_type(spec: Option) -> tuple[Any, Any]:
+    if spec.choices is None:
+        return bool, spec.default
+
+    def check(v: str) -> str:
+        allowed = spec.allowed_values()
+        if v not in allowed:
+            raise ValueError(f"allowed one of {list(allowed)}")
+        return v
+
+    return Annotated[str, AfterValidator(check), Field(description=spec.doc)], spec.default
 
 
-class SimulationSection(_Strict):
-    dt: float = Field(1e-3, gt=0, le=0.1, description="RK4 step [s]")
-    t_final: float = Field(100.0, gt=0, le=1e6, description="horizon [s]")
-    log_interval: float = Field(0.01, gt=0, description="output decimation [s]")
-    control_period: float | None = Field(None, gt=0, description="sampled controller [s]")
-    pitch_limit_deg: float = Field(85.0, gt=0, lt=90)
+@functools.cache
+def block_model(cls: type, only: tuple[str, ...] | None = None) -> type[BaseModel]:
+    """The pydantic model of a block's file table (cached per class); ``only`` restricts it to
+    some fields (the ``[initial]`` table holds two fields of :class:`Scenario`)."""
+    fields: dict[str, Any] = {}
+    kind = getattr(cls, "kind", None)
+    if isinstance(kind, str) and only is None:
+        fields["kind"] = (Literal[kind], kind)
+    for name, spec in fields_of(cls):
+        if only is not None and name not in only:
+            continue
+        if isinstance(spec, Param):
+            fields[name] = _param_type(spec)
+        elif isinstance(spec, Option):
+            fields[name] = _option_type(spec)
+        elif name not in REGISTRY_TABLES:  # a nested block
+            fields[name] = (block_model(spec), None)
+    for name, spec in getattr(cls, "file_inputs", {}).items():
+        fields[name] = _param_type(dataclasses.replace(spec, name=name))
+    return create_model(f"{cls.__name__}Table", __base__=_Strict, **fields)  # type: ignore
 
 
-_veh_fields = {f: (float | None, Field(None, allow_inf_nan=False))
-               for f in VehicleParams._scalar_names()}
-VehicleSection = create_model("VehicleSection", __base__=_Strict, **_veh_fields)  # type: ignore
-
-
-class FaultSection(_Strict):
-    k: _vec(default=FaultSchedule().k.tolist(), ge=0, lt=1)  # type: ignore[valid-type]
-    tau_a: _vec(default=FaultSchedule().tau_a.tolist())  # type: ignore[valid-type]
-    onset: _vec(default=_Z5, ge=0)  # type: ignore[valid-type]
-    ramp: _vec(default=_Z5, ge=0)  # type: ignore[valid-type]
-
-
-class ActuatorSection(_Strict):
-    tau_max: _vec(default=PAPER_TAU_MAX, gt=0)  # type: ignore[valid-type]
-    fault: FaultSection = FaultSection()
-
-
-class DisturbanceSection(_Strict):
-    kind: Literal["sinusoidal", "none"] = "sinusoidal"
-    amplitude: _vec(default=SinusoidalDisturbance().amplitude.tolist())  # type: ignore
-    omega: _vec(default=SinusoidalDisturbance().omega.tolist())  # type: ignore[valid-type]
-    phase: _vec(default=SinusoidalDisturbance().phase.tolist())  # type: ignore[valid-type]
-    offset: _vec(default=_Z5)  # type: ignore[valid-type]
-
-
-class SpiralRef(_Strict):
-    kind: Literal["spiral"] = "spiral"
-    radius: float = Field(2.0, ge=0, allow_inf_nan=False)
-    omega: Fin = 0.1
-    climb: Fin = -0.01
-    cx: Fin = 0.0
-    cy: Fin = 0.0
-    z0: Fin = 0.0
-    pitch: float = Field(0.0, gt=-math.pi / 2, lt=math.pi / 2)
-    yaw: Fin = 0.0
-
-
-class CircleRef(_Strict):
-    kind: Literal["circle"]
-    radius: float = Field(2.0, ge=0, allow_inf_nan=False)
-    omega: Fin = 0.1
-    cx: Fin = 0.0
-    cy: Fin = 0.0
-    depth: Fin = 0.0
-    pitch: float = Field(0.0, gt=-math.pi / 2, lt=math.pi / 2)
-    yaw: Fin = 0.0
-    yaw_tangent: bool = False
-
-
-class LineRef(_Strict):
-    kind: Literal["line"]
-    start: _vec(default=_Z5)  # type: ignore[valid-type]
-    velocity: _vec(default=(0.5, 0, 0, 0, 0))  # type: ignore[valid-type]
-
-
-class InitialSection(_Strict):
-    eta0: _vec(default=PAPER_ETA0_IC1)  # type: ignore[valid-type]
-    nu0: _vec(default=_Z5)  # type: ignore[valid-type]
-
-
-Pexp = Annotated[float, Field(gt=0, lt=1)]
-Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-
-
-class SMCSection(_Strict):
-    kind: Literal["smc"] = "smc"
-    C1: NonNeg = 1.0
-    T_s: Pos = 10.0
-    T_f: Pos = 5.0
-    T_c: Pos | None = Field(None, description="if set, T_s and T_f are rescaled (ratio kept) to "
-                                                "sum to T_c [s]")
-    p1: Pexp = 7.0 / 13.0
-    p2: Pexp = 1.0 / 5.0
-    k_chi: NonNeg = 2.0
-    chi0: Pos = 0.05
-    eps: Pos = 1e-3
-    aux: Literal["paper", "antiwindup", "none"] = "paper"
-
-    def build(self) -> PTSlidingMode:
-        T_s, T_f = self.T_s, self.T_f
-        if self.T_c is not None:
-            T_s, T_f = self.T_c * T_s / (T_s + T_f), self.T_c * T_f / (T_s + T_f)
-        return PTSlidingMode(C1=self.C1, T_s=T_s, T_f=T_f, p1=self.p1, p2=self.p2,
-                             k_chi=self.k_chi, chi0=self.chi0, eps=self.eps, aux=self.aux)
-
-
-class BacksteppingSection(_Strict):
-    kind: Literal["backstepping"]
-    c1: Pos = 1.0
-    c2: Pos = 1.0
-    T1: Pos = 0.1
-    T_c1: Pos = 15.0 / math.sqrt(2.0)
-    T_c: Pos | None = Field(None, description="if set, the practical settling bound √2·T_c1 "
-                                                "[s]: T_c1 = T_c/√2")
-    p1: Pexp = 7.0 / 13.0
-    omega1: Pos = 1e-3
-    omega2: Pos = 1e-3
-    k_chi: NonNeg = 2.0
-    chi0: Pos = 0.05
-    law: Literal["std", "paper"] = "std"
-    aux: Literal["paper", "none"] = "paper"
-
-    def build(self) -> PTBackstepping:
-        kw = self.model_dump(exclude={"kind", "T_c"})
-        if self.T_c is not None:
-            kw["T_c1"] = self.T_c / math.sqrt(2.0)
-        return PTBackstepping(**kw)
-
-
-class PDSection(_Strict):
-    kind: Literal["pd"]
-    kp: _vec(default=(4.0,) * 5, ge=0)  # type: ignore[valid-type]
-    kd: _vec(default=(4.0,) * 5, ge=0)  # type: ignore[valid-type]
-
-    def build(self) -> ComputedTorquePD:
-        return ComputedTorquePD(kp=self.kp, kd=self.kd)
-
-
-class PaperObsSection(_Strict):
-    kind: Literal["paper"] = "paper"
-    k1: Pos = 1.0
-    k2: Pos = 10.0
-    k3: Pos = 5.0
-    T_c0: Pos = 2.0
-    p1: Pexp = 7.0 / 13.0
-    zeta_hat0: _vec(default=_Z5)  # type: ignore[valid-type]
-
-    def build(self) -> Any:
-        return PaperObserver(**self.model_dump(exclude={"kind"}))
-
-
-class LevantObsSection(PaperObsSection):
-    kind: Literal["levant"]  # type: ignore[assignment]
-    L: Pos = 2000.0
-
-    def build(self) -> Any:
-        return LevantObserver(**self.model_dump(exclude={"kind"}))
-
-
-class PTSMOSection(_Strict):
-    kind: Literal["ptsmo"]
-    k_o: NonNeg = 5.0
-    p_o: Pexp = 0.5
-    T_o: Pos = 1.0
-    L_o: NonNeg = 40.0
-    T_lp: Pos = 0.05
-
-    def build(self) -> Any:
-        return PTSMObserver(**self.model_dump(exclude={"kind"}))
-
-
-class NDOSection(_Strict):
-    kind: Literal["ndo"]
-    k1: Pos = 5.0
-
-    def build(self) -> Any:
-        return NDObserver(k1=self.k1)
-
-
-class NoObsSection(_Strict):
-    kind: Literal["none"]
-
-    def build(self) -> Any:
-        return NoObserver()
-
-
-class MetricsSection(_Strict):
-    tol: _vec(default=DEFAULT_TOL, gt=0)  # type: ignore[valid-type]
-
-
-ControllerSection = Annotated[SMCSection | BacksteppingSection | PDSection,
-                              Field(discriminator="kind")]
-ObserverSection = Annotated[PaperObsSection | LevantObsSection | PTSMOSection | NDOSection
-                            | NoObsSection, Field(discriminator="kind")]
-ReferenceSection = Annotated[SpiralRef | CircleRef | LineRef, Field(discriminator="kind")]
-
-
-class ScenarioFile(_Strict):
-    """The validated content of a scenario file."""
-
-    name: str = Field("scenario", min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
-    description: str = ""
-    simulation: SimulationSection = SimulationSection()
-    vehicle: VehicleSection = VehicleSection()  # type: ignore[valid-type]
-    actuator: ActuatorSection = ActuatorSection()
-    disturbance: DisturbanceSection = DisturbanceSection()
-    reference: ReferenceSection = SpiralRef()
-    initial: InitialSection = InitialSection()
-    controller: ControllerSection = SMCSection()
-    observer: ObserverSection = PaperObsSection()
-    metrics: MetricsSection = MetricsSection()
-
-    # ---- build the runtime objects -------------------------------------------------------
-    def build(self) -> tuple[Scenario, SimConfig]:
-        """(Scenario, SimConfig); parameter errors are reported with the file's field names."""
-        try:
-            veh = VehicleParams(**{k: v for k, v in self.vehicle.model_dump().items()
-                                   if v is not None})
-            fault = FaultSchedule(**self.actuator.fault.model_dump())
-            act = ActuatorParams(tau_max=self.actuator.tau_max, fault=fault)
-            d = self.disturbance
-            dist = (SinusoidalDisturbance.zero() if d.kind == "none" else
-                    SinusoidalDisturbance(amplitude=d.amplitude, omega=d.omega, phase=d.phase,
-                                          offset=d.offset))
-            r = self.reference.model_dump()
-            kind = r.pop("kind")
-            ref = {"spiral": Spiral, "circle": Circle, "line": Line}[kind](**r)
-            scn = Scenario(vehicle=veh, actuator=act, disturbance=dist, reference=ref,
-                           controller=self.controller.build(), observer=self.observer.build(),
-                           eta0=self.initial.eta0, nu0=self.initial.nu0)
-            cfg = SimConfig(**self.simulation.model_dump())
-        except ParameterError as exc:
-            section = _section_of(exc.field)
-            raise ScenarioError(f"scenario '{self.name}': {section}{exc}") from exc
-        return scn, cfg
-
-    def bound_s(self) -> float:
-        """The predefined settling bound of the controller [s]: T_s + T_f (SMC), √2·T_c1
-        (backstepping), NaN for the PD baseline."""
-        c = self.controller
-        if isinstance(c, (SMCSection, BacksteppingSection)):
-            return float(c.build().bound())
-        return float("nan")
-
-    def to_toml(self) -> str:
-        """The resolved configuration as TOML (every key, vehicle defaults filled in)."""
-        data = self.model_dump(exclude_none=True)
-        data["vehicle"] = {**VehicleParams().to_dict(), **data["vehicle"]}
-        return _toml.dumps(data)
-
-
-def _section_of(field: str) -> str:
-    if field in VehicleParams._scalar_names():
-        return "vehicle."
-    if field in ("k", "tau_a", "onset", "ramp"):
-        return "actuator.fault."
-    if field in ("dt", "t_final", "log_interval", "control_period", "pitch_limit_deg"):
-        return "simulation."
-    if field in ("tau_max",):
-        return "actuator."
-    return ""
+def _specs(cls: type) -> dict[str, Param | Option]:
+    out = {n: s for n, s in fields_of(cls) if isinstance(s, (Param, Option))}
+    out.update({n: dataclasses.replace(s, name=n)
+                for n, s in getattr(cls, "file_inputs", {}).items()})
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
-# loading
+# validation
+# ---------------------------------------------------------------------------------------------
+def _loc_text(prefix: tuple[str, ...], loc: tuple[Any, ...]) -> str:
+    return ".".join(str(x) for x in prefix + tuple(loc))
+
+
+def _pydantic_lines(exc: ValidationError, prefix: tuple[str, ...], cls: type | None) -> list[str]:
+    lines = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        path = _loc_text(prefix, loc)
+        if err["type"] == "extra_forbidden":
+            table = _loc_text(prefix, loc[:-1]) or "the top level"
+            lines.append(f"  {path}: unknown key in {table} (check the spelling; "
+                         "`ptauv show` prints every key of a resolved scenario)")
+            continue
+        msg = err["msg"]
+        if msg.startswith("Value error, "):
+            msg = msg[len("Value error, "):]
+        extra = ""
+        spec_cls = cls
+        for part in loc[:-1]:  # descend into nested blocks
+            nested = dict(fields_of(spec_cls)).get(part) if spec_cls is not None else None
+            spec_cls = nested if isinstance(nested, type) else None
+        field = next((p for p in reversed(loc) if isinstance(p, str)), None)
+        spec = _specs(spec_cls).get(field) if spec_cls is not None and field else None
+        if isinstance(spec, Param) and err["type"] in ("greater_than", "greater_than_equal",
+                                                       "less_than", "less_than_equal"):
+            extra = f" (allowed {spec.allowed()}" + (f"; {spec.why}" if spec.why else "") + ")"
+        if err["type"] == "finite_number":
+            msg = "must be a finite number"
+        lines.append(f"  {path} = {err.get('input')!r}: {msg}{extra}")
+    return lines
+
+
+def _param_line(exc: ParameterError, prefix: str) -> str:
+    field = exc.field
+    msg = f"  {prefix}{field} = " + str(exc).split(" = ", 1)[1]
+    return msg
+
+
+class _Errors(list):
+    def table(self, name: str, cls: type, data: Any,
+              only: tuple[str, ...] | None = None) -> dict[str, Any] | None:
+        """Validate one table against its block's model; returns the values or None."""
+        if not isinstance(data, Mapping):
+            self.append(f"  {name} = {data!r}: must be a table ([{name}])")
+            return None
+        try:
+            return block_model(cls, only).model_validate(dict(data)).model_dump()
+        except ValidationError as exc:
+            self.extend(_pydantic_lines(exc, tuple(name.split(".")), cls))
+            return None
+
+
+def _build_block(errors: _Errors, where: str, cls: type, values: dict[str, Any]) -> Any:
+    values = {k: v for k, v in values.items() if k != "kind"}
+    nested = {n: s for n, s in fields_of(cls) if isinstance(s, type)}
+    for n, sub in nested.items():
+        if n in values and isinstance(values[n], dict):
+            values[n] = _build_block(errors, f"{where}.{n}", sub, values[n])
+            if values[n] is None:
+                return None
+    try:
+        values = cls.apply_inputs(values) if hasattr(cls, "apply_inputs") else values
+        return cls(**values)
+    except ParameterError as exc:
+        errors.append(_param_line(exc, where + "."))
+        return None
+
+
+@dataclasses.dataclass(frozen=True)
+class ScenarioSpec:
+    """A validated scenario file: its identification and the runtime objects it defines."""
+
+    name: str
+    description: str
+    scenario: Scenario
+    config: SimConfig
+    metrics: MetricsConfig
+    source: str = "<dict>"
+    plugins: tuple[str, ...] = ()
+
+    def build(self) -> tuple[Scenario, SimConfig]:
+        """(Scenario, SimConfig)."""
+        return self.scenario, self.config
+
+    @property
+    def controller(self) -> Any:
+        return self.scenario.controller
+
+    @property
+    def observer(self) -> Any:
+        return self.scenario.observer
+
+    def bound_s(self) -> float | None:
+        """The controller's guaranteed settling bound [s], or None (no bound)."""
+        return self.scenario.controller.bound()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fully resolved scenario as a file mapping (every key; the values that run)."""
+        scn = self.scenario
+        sim = {k: v for k, v in to_plain(self.config).items() if v is not None}
+        out: dict[str, Any] = {"schema_version": SCHEMA_VERSION, "name": self.name,
+                               "description": self.description}
+        if self.plugins:
+            out["plugins"] = list(self.plugins)
+        out.update({
+            "simulation": sim,
+            "vehicle": to_plain(scn.vehicle),
+            "actuator": to_plain(scn.actuator),
+            "disturbance": to_plain(scn.disturbance),
+            "reference": to_plain(scn.reference),
+            "initial": {k: to_plain(getattr(scn, k)) for k in INITIAL_FIELDS},
+            "controller": to_plain(scn.controller),
+            "observer": to_plain(scn.observer),
+            "metrics": to_plain(self.metrics),
+        })
+        return out
+
+    def to_toml(self) -> str:
+        """The fully resolved scenario as TOML (``ptauv show``): loading it gives this spec."""
+        return _toml.dumps(self.to_dict())
+
+    def with_config(self, **changes: Any) -> ScenarioSpec:
+        """A copy with :class:`SimConfig` fields replaced (validated like the file's)."""
+        return dataclasses.replace(self, config=dataclasses.replace(self.config, **changes))
+
+
+def validate(data: Mapping[str, Any], source: str = "<dict>",
+             plugins: tuple[str, ...] = ()) -> ScenarioSpec:
+    """Validate a resolved scenario mapping (``base`` already merged, plugins loaded)."""
+    errors = _Errors()
+    for key in data:
+        if key not in TOP_KEYS and key not in PLAIN_TABLES and key not in REGISTRY_TABLES \
+                and key != "initial":
+            errors.append(f"  {key}: unknown key in the top level (check the spelling; "
+                          "`ptauv show` prints every key of a resolved scenario)")
+    version = data.get("schema_version", 1)
+    if not (isinstance(version, int) and not isinstance(version, bool)
+            and 1 <= version <= SCHEMA_VERSION):
+        errors.append(f"  schema_version = {version!r}: this ptauv reads scenario files of "
+                      f"version 1 to {SCHEMA_VERSION}")
+    name = data.get("name", "scenario")
+    if not isinstance(name, str) or not re.match(NAME_PATTERN, name):
+        errors.append(f"  name = {name!r}: letters, digits and _ . - only, at least one")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        errors.append(f"  description = {description!r}: must be a string")
+    built: dict[str, Any] = {}
+    for table, cls in PLAIN_TABLES.items():
+        values = errors.table(table, cls, data.get(table, {}))
+        if values is not None:
+            built[table] = _build_block(errors, table, cls, values)
+    for table in REGISTRY_TABLES:
+        raw = data.get(table, {})
+        if not isinstance(raw, Mapping):
+            errors.append(f"  {table} = {raw!r}: must be a table ([{table}])")
+            continue
+        kind = raw.get("kind", default_kind(table))
+        try:
+            cls = registry.get(table, kind)
+        except (registry.RegistryError, TypeError):
+            errors.append(f"  {table}.kind = {kind!r}: unknown {table}; registered: "
+                          f"{', '.join(registry.names(table))}")
+            continue
+        values = errors.table(table, cls, raw)
+        if values is not None:
+            built[table] = _build_block(errors, table, cls, values)
+    values = errors.table("initial", Scenario, data.get("initial", {}), INITIAL_FIELDS)
+    if errors:
+        raise ScenarioError(f"invalid scenario {source}:\n" + "\n".join(errors))
+    if any(v is None for v in built.values()):  # pragma: no cover - errors were recorded
+        raise ScenarioError(f"invalid scenario {source}")
+    try:
+        scn = Scenario(vehicle=built["vehicle"], actuator=built["actuator"],
+                       disturbance=built["disturbance"], reference=built["reference"],
+                       controller=built["controller"], observer=built["observer"],
+                       eta0=values["eta0"], nu0=values["nu0"])
+    except ParameterError as exc:
+        raise ScenarioError(f"invalid scenario {source}:\n" + _param_line(exc, "initial."))
+    return ScenarioSpec(name=name, description=description, scenario=scn,
+                        config=built["simulation"], metrics=built["metrics"], source=source,
+                        plugins=tuple(plugins))
+
+
+# ---------------------------------------------------------------------------------------------
+# loading: presets, files, base inheritance, plugins
 # ---------------------------------------------------------------------------------------------
 def preset_names() -> list[str]:
     """Names of the presets shipped with ptauv."""
@@ -310,86 +327,90 @@ def preset_names() -> list[str]:
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
 
 
-def _preset_text(name: str) -> str:
+def preset_text(name: str) -> str:
+    """The TOML text of a shipped preset."""
     path = resources.files("ptauv") / "presets" / f"{name}.toml"
     if not path.is_file():
         raise ScenarioError(f"unknown preset '{name}'; available: {', '.join(preset_names())}")
     return path.read_text()
 
 
-def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+def read_toml(path: Path, what: str = "scenario") -> dict[str, Any]:
+    """Read a TOML file; unreadable, non-UTF-8 or invalid TOML is a :class:`ScenarioError`
+    naming the file."""
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a UTF-8 text file (byte {exc.start}); {what} files "
+                            "are TOML, which is UTF-8") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot be read ({exc.strerror})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+
+
+def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``over`` on top of ``base``: tables merge key by key unless ``over`` names another
+    ``kind``, in which case its table replaces the base's."""
     out = copy.deepcopy(base)
     for key, val in over.items():
         if (isinstance(val, dict) and isinstance(out.get(key), dict)
                 and val.get("kind", out[key].get("kind")) == out[key].get("kind")):
-            out[key] = _merge(out[key], val)
+            out[key] = merge(out[key], val)
         else:
             out[key] = copy.deepcopy(val)
     return out
 
 
-def _resolve(data: dict[str, Any], where: Path | None, seen: tuple[str, ...] = ()) -> dict:
+def resolve(data: dict[str, Any], where: Path | None, seen: tuple[str, ...] = ()
+            ) -> tuple[dict[str, Any], list[str]]:
+    """Merge ``base`` chains; returns the merged mapping and the plugins of the whole chain
+    (resolved to absolute paths for files)."""
+    data = copy.deepcopy(data)
+    plugins = data.pop("plugins", [])
+    if not (isinstance(plugins, list) and all(isinstance(p, str) for p in plugins)):
+        raise ScenarioError(f"plugins = {plugins!r}: a list of module names or .py paths")
+    try:
+        plugins = registry.load_plugins(plugins, where)
+    except registry.RegistryError as exc:
+        raise ScenarioError(str(exc)) from None
     base = data.pop("base", None)
     if base is None:
-        return data
+        return data, plugins
     if not isinstance(base, str):
         raise ScenarioError(f"base = {base!r} is invalid: allowed a preset name or a file path")
     if base in seen:
         raise ScenarioError(f"base = '{base}' forms a cycle: {' -> '.join(seen + (base,))}")
     cand = (where / base) if where is not None else Path(base)
     if base in preset_names():
-        parent = tomllib.loads(_preset_text(base))
+        parent = tomllib.loads(preset_text(base))
         parent_dir = None
     elif cand.is_file():
-        parent = tomllib.loads(cand.read_text())
+        parent = read_toml(cand)
         parent_dir = cand.parent
     else:
         raise ScenarioError(f"base = '{base}' is neither a preset ({', '.join(preset_names())}) "
                             f"nor a file")
-    parent = _resolve(parent, parent_dir, seen + (base,))
-    return _merge(parent, data)
+    parent, parent_plugins = resolve(parent, parent_dir, seen + (base,))
+    return merge(parent, data), parent_plugins + [p for p in plugins if p not in parent_plugins]
 
 
-def format_validation_error(exc: ValidationError, source: str, what: str = "scenario") -> str:
-    """One line per error: the field's dotted path, the value given and what is allowed."""
-    lines = [f"invalid {what} {source}:"]
-    for err in exc.errors():
-        loc = ".".join(str(x) for x in err["loc"])
-        if err["type"] == "extra_forbidden":
-            parent = err["loc"][:-1]
-            table = ".".join(map(str, parent)) or "the top level"
-            lines.append(f"  {loc}: unknown key in {table} (check the spelling; "
-                         "`ptauv show` prints every key of a resolved scenario)")
-            continue
-        given = err.get("input")
-        lines.append(f"  {loc} = {given!r}: {err['msg']}")
-    return "\n".join(lines)
+def parse_scenario(data: Mapping[str, Any], source: str = "<dict>",
+                   where: Path | None = None) -> ScenarioSpec:
+    """Validate a scenario mapping (resolving ``base`` and loading ``plugins`` first)."""
+    merged, plugins = resolve(dict(data), where)
+    return validate(merged, source, tuple(plugins))
 
 
-def parse_scenario(data: dict[str, Any], source: str = "<dict>",
-                   where: Path | None = None) -> ScenarioFile:
-    """Validate a scenario mapping (after resolving ``base``)."""
-    data = _resolve(copy.deepcopy(data), where)
-    for table, kind in (("reference", "spiral"), ("controller", "smc"), ("observer", "paper")):
-        if isinstance(data.get(table), dict):
-            data[table].setdefault("kind", kind)
-    try:
-        return ScenarioFile.model_validate(data)
-    except ValidationError as exc:
-        raise ScenarioError(format_validation_error(exc, source)) from None
-
-
-def load_scenario(spec: str | Path) -> ScenarioFile:
+def load_scenario(spec: str | Path) -> ScenarioSpec:
     """Load a scenario from a preset name or a TOML file path."""
     spec_s = str(spec)
     if spec_s in preset_names():
-        return parse_scenario(tomllib.loads(_preset_text(spec_s)), f"preset '{spec_s}'")
+        return parse_scenario(tomllib.loads(preset_text(spec_s)), f"preset '{spec_s}'")
     path = Path(spec)
     if not path.is_file():
         raise ScenarioError(f"no scenario file or preset named '{spec_s}'; presets: "
                             f"{', '.join(preset_names())}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    return parse_scenario(data, str(path), path.parent)
+    return parse_scenario(read_toml(path), str(path), path.parent)

@@ -14,7 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-from ._pytree import ParameterError
+from ..blocks import ParameterError
 
 
 def _check_p(p: float, name: str = "p") -> None:

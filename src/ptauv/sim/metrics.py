@@ -13,8 +13,18 @@ from typing import Any
 
 import numpy as np
 
+from ..blocks import config_block, param
+
 DEFAULT_TOL = (0.01, 0.01, 0.01, 0.005, 0.005)
 """Settling tolerances: 1 cm in x, y, z and 0.005 rad in θ, ψ (SPEC section 9)."""
+
+
+@config_block
+class MetricsConfig:
+    """How a run is scored (the ``[metrics]`` table of a scenario file)."""
+
+    tol: tuple[float, ...] = param(DEFAULT_TOL, units=("m", "m", "m", "rad", "rad"), gt=0,
+                                   doc="settling tolerance per DOF (SPEC 9)")
 
 
 def settling_time(t: np.ndarray, err: np.ndarray, tol: Sequence[float] = DEFAULT_TOL
@@ -105,21 +115,26 @@ def chattering_index(t: np.ndarray, tau_c: np.ndarray, t_split: float = 5.0
 
 
 def metrics_from_arrays(t: np.ndarray, eta_e: np.ndarray, tau_c: np.ndarray,
-                        tau_sat: np.ndarray, F_r: np.ndarray, f_l: np.ndarray, bound_s: float,
-                        tau_max: Sequence[float], tol: Sequence[float] = DEFAULT_TOL,
+                        tau_sat: np.ndarray, F_r: np.ndarray, f_l: np.ndarray,
+                        bound_s: float | None, tau_max: Sequence[float],
+                        tol: Sequence[float] = DEFAULT_TOL,
                         observer_t0: float = 0.0) -> dict[str, Any]:
     """The SPEC section 9 metrics of one run from its (time, dof) arrays, as plain Python values
-    (None for NaN: never settled / no data)."""
+    (None for NaN: never settled / no data). ``bound_s`` is the controller's guaranteed settling
+    bound, or ``None`` for a controller without one: then ``bound_s``, ``settled_within_bound``
+    and ``max_abs_error_after`` are ``None`` ("no bound")."""
     st = settling_time(t, eta_e, tol)
     overall = overall_settling_time(st)
     rms, _ = error_after(t, eta_e, st)
     ch = chattering_index(t, tau_c)
+    has_bound = bound_s is not None
     return {
-        "bound_s": float(bound_s),
+        "bound_s": float(bound_s) if has_bound else None,
         "tolerance": list(map(float, tol)),
         "settling_time_s": _lst(st),
         "settling_time_overall_s": _num(overall),
-        "settled_within_bound": bool(np.isfinite(overall) and overall <= bound_s),
+        "settled_within_bound": (bool(np.isfinite(overall) and overall <= bound_s)
+                                 if has_bound else None),
         "max_abs_tau_commanded": _lst(max_abs(tau_c)),
         "max_abs_tau_applied": _lst(max_abs(tau_sat)),
         "tau_max": _lst(np.asarray(tau_max, dtype=float)),
@@ -127,15 +142,18 @@ def metrics_from_arrays(t: np.ndarray, eta_e: np.ndarray, tau_c: np.ndarray,
         "observer_error_max_after_Tc0": _lst(observer_error_max_after(t, F_r, f_l, observer_t0)),
         "final_abs_error": _lst(np.abs(eta_e[-1])),
         "rms_error_after_settling": _lst(rms),
-        "max_abs_error_after": _lst(error_after(t, eta_e, np.full(5, bound_s))[1]),
+        "max_abs_error_after": (_lst(error_after(t, eta_e, np.full(5, bound_s))[1])
+                                if has_bound else [None] * 5),
         "chattering_index": {"first_5s": _lst(ch["early"]), "after_5s": _lst(ch["late"])},
     }
 
 
-def run_metrics(ds: Any, bound_s: float, tau_max: Sequence[float],
+def run_metrics(ds: Any, bound_s: float | None, tau_max: Sequence[float],
                 tol: Sequence[float] = DEFAULT_TOL, observer_t0: float = 0.0) -> dict[str, Any]:
     """The SPEC section 9 metrics of a single-run Dataset (see :func:`metrics_from_arrays`)."""
-    get = lambda v: ds[v].transpose("time", "dof").values
+    from .results import series
+
+    get = lambda v: series(ds, v)
     return metrics_from_arrays(ds["time"].values, get("eta_e"), get("tau_c"), get("tau_sat"),
                                get("F_r"), get("f_l"), bound_s, tau_max, tol, observer_t0)
 

@@ -6,7 +6,7 @@ from typing import NamedTuple
 
 from jax import Array
 
-from .plant import Trig
+from ..model.plant import Trig
 
 
 class Signals(NamedTuple):

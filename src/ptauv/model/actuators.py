@@ -7,17 +7,19 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
 import jax.numpy as jnp
 from jax import Array
 
-from ._pytree import check, pytree_dataclass, to_plain
+from ..blocks import param, pytree_block, sub_block, to_plain
+from ..paper import PAPER_TAU_MAX
 
-PAPER_TAU_MAX = (50.0, 100.0, 100.0, 50.0, 50.0)
+_FORCE_UNITS = ("N", "N", "N", "N·m", "N·m")
+_Z5 = (0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-@pytree_dataclass
+@pytree_block
 class FaultSchedule:
     """Per-DOF actuator fault: loss fraction ``k`` ∈ [0, 1), bias ``tau_a`` [N, N·m],
     ``onset`` time [s] and linear ``ramp`` duration [s] (≥ 0; 0 means a step at onset).
@@ -26,26 +28,20 @@ class FaultSchedule:
     present from t = 0: the onset is assumed).
     """
 
-    k: Any = (0.2, 0.1, 0.0, 0.2, 0.2)
-    tau_a: Any = (3.0, 5.0, 5.0, 1.0, 1.0)
-    onset: Any = (0.0, 0.0, 0.0, 0.0, 0.0)
-    ramp: Any = (0.0, 0.0, 0.0, 0.0, 0.0)
-
-    _vector_fields: ClassVar[dict[str, int]] = {"k": 5, "tau_a": 5, "onset": 5, "ramp": 5}
-
-    def _validate(self) -> None:
-        check("k", self.k, lambda v: v >= 0, "0 ≤ k < 1",
-              "k is a loss fraction; a negative loss would be a gain")
-        check("k", self.k, lambda v: v < 1, "0 ≤ k < 1",
-              "k = 1 is total loss of that DOF's actuation: it violates the paper's Hypothesis 1 "
-              "(the vehicle stays controllable) and no controller can compensate it")
-        check("ramp", self.ramp, lambda v: v >= 0, "ramp ≥ 0 s")
+    k: Any = param((0.2, 0.1, 0.0, 0.2, 0.2), doc="loss of effectiveness per DOF (paper)",
+                   ge=0, lt=1, why="k is a loss fraction (a negative loss would be a gain); k = 1 "
+                   "is total loss of that DOF's actuation: it violates the paper's Hypothesis 1 "
+                   "(the vehicle stays controllable) and no controller can compensate it")
+    tau_a: Any = param((3.0, 5.0, 5.0, 1.0, 1.0), units=_FORCE_UNITS,
+                       doc="additive bias per DOF (paper)")
+    onset: Any = param(_Z5, units="s", doc="fault onset per DOF (assumed 0: present from t = 0)",
+                       ge=0)
+    ramp: Any = param(_Z5, units="s", doc="linear ramp duration per DOF (0 = a step)", ge=0)
 
     @classmethod
     def healthy(cls) -> FaultSchedule:
         """No fault on any DOF."""
-        z = (0.0,) * 5
-        return cls(k=z, tau_a=z, onset=z, ramp=z)
+        return cls(k=_Z5, tau_a=_Z5, onset=_Z5, ramp=_Z5)
 
     def level(self, t: Array) -> Array:
         """Fault activation level in [0, 1] per DOF at time t [s]."""
@@ -64,23 +60,15 @@ class FaultSchedule:
         return to_plain(self)
 
 
-@pytree_dataclass
+@pytree_block
 class ActuatorParams:
-    """Actuator limits and faults.
+    """Actuator limits and faults: symmetric saturation ``tau_max`` per DOF (body frame) and
+    the :class:`FaultSchedule` ``fault``."""
 
-    Attributes:
-        tau_max: symmetric saturation limits, body frame [N, N, N, N·m, N·m] (> 0).
-        fault: the :class:`FaultSchedule`.
-    """
-
-    tau_max: Any = PAPER_TAU_MAX
-    fault: FaultSchedule = FaultSchedule()
-
-    _vector_fields: ClassVar[dict[str, int]] = {"tau_max": 5}
-
-    def _validate(self) -> None:
-        check("tau_max", self.tau_max, lambda v: v > 0, "tau_max > 0 in every DOF",
-              "saturation limits are magnitudes")
+    tau_max: Any = param(PAPER_TAU_MAX, units=_FORCE_UNITS, gt=0,
+                         doc="saturation limits per DOF (paper, section 4)",
+                         why="saturation limits are magnitudes")
+    fault: FaultSchedule = sub_block(FaultSchedule())
 
     def saturate(self, tau_c: Array) -> Array:
         """sat(τ_c) = clip(τ_c, −τ_max, τ_max)."""
@@ -109,4 +97,3 @@ def solve_fault_loop(b: Array, k: Array, tau_max: Array) -> Array:
     """
     lin = b / (1.0 - k)
     return jnp.where(jnp.abs(lin) <= tau_max, lin, b + k * tau_max * jnp.sign(b))
-

@@ -31,17 +31,3 @@ def rk4_step(f: Deriv, t: Array, x: Any, dt: float,
     xn = jax.tree_util.tree_map(
         lambda xi, a, b, c, e: xi + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + e), x, k1, k2, k3, k4)
     return xn, aux
-
-
-def integrate(f: Callable[[Array, Any], Any], x0: Any, dt: float, n_steps: int,
-              t0: float = 0.0) -> Any:
-    """Integrate ``ẋ = f(t, x)`` (``f`` returns ẋ only) for ``n_steps``; returns the states
-    after each step, stacked on a leading axis (x(t0 + dt), …, x(t0 + n·dt))."""
-    g = lambda t, x: (f(t, x), None)
-
-    def step(carry: tuple[Array, Any], _: None) -> tuple[tuple[Array, Any], Any]:
-        k, x = carry
-        xn, _ = rk4_step(g, t0 + k * dt, x, dt)
-        return (k + 1, xn), xn
-
-    return jax.lax.scan(step, (0, x0), None, length=n_steps)[1]

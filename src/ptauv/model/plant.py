@@ -117,11 +117,6 @@ def J_dot_matrix(eta: Array, nu: Array) -> Array:
 # ---------------------------------------------------------------------------------------------
 # Kinetics M ν̇ + C(ν) ν + D(ν) ν + g(η) = τ
 # ---------------------------------------------------------------------------------------------
-def mass_vector(p: VehicleParams) -> Array:
-    """Diagonal of M [kg, kg, kg, kg·m², kg·m²]."""
-    return p.mass_vector()
-
-
 def coriolis(p: VehicleParams, nu: Array) -> Array:
     """C(ν) ν [N, N, N, N·m, N·m] (paper eq 3 with row 5's dropped zero restored)."""
     m1, m2, m3 = p.m - p.X_udot, p.m - p.Y_vdot, p.m - p.Z_wdot
@@ -176,7 +171,7 @@ def nominal_forces(p: VehicleParams, tr: Trig, nu: Array) -> Array:
 def nu_dot(p: VehicleParams, eta: Array, nu: Array, tau: Array, tr: Trig | None = None) -> Array:
     """ν̇ = M⁻¹ (τ − C(ν)ν − D(ν)ν − g(η)) for the applied body-frame input τ."""
     tr = trig(eta) if tr is None else tr
-    return (tau - nominal_forces(p, tr, nu)) / mass_vector(p)
+    return (tau - nominal_forces(p, tr, nu)) / p.mass_vector()
 
 
 def eta_dot(eta: Array, nu: Array, tr: Trig | None = None) -> Array:
@@ -187,7 +182,7 @@ def eta_dot(eta: Array, nu: Array, tr: Trig | None = None) -> Array:
 
 def kinetic_energy(p: VehicleParams, nu: Array) -> Array:
     """½ νᵀ M ν [J] (M includes added mass)."""
-    return 0.5 * jnp.sum(mass_vector(p) * nu * nu)
+    return 0.5 * jnp.sum(p.mass_vector() * nu * nu)
 
 
 def potential_energy(p: VehicleParams, eta: Array) -> Array:
@@ -203,17 +198,17 @@ def potential_energy(p: VehicleParams, eta: Array) -> Array:
 # ---------------------------------------------------------------------------------------------
 def M_eta_inv_mul(p: VehicleParams, tr: Trig, x: Array) -> Array:
     """M_η⁻¹ x = J M⁻¹ x: a body-frame force → η-frame acceleration."""
-    return J_mul(tr, x / mass_vector(p))
+    return J_mul(tr, x / p.mass_vector())
 
 
 def M_eta_mul(p: VehicleParams, tr: Trig, x: Array) -> Array:
     """M_η x = M J⁻¹ x: an η-frame acceleration → body-frame force."""
-    return mass_vector(p) * J_inv_mul(tr, x)
+    return p.mass_vector() * J_inv_mul(tr, x)
 
 
 def eta_accel(p: VehicleParams, tr: Trig, nu: Array, tau: Array) -> Array:
     """η̈ = J ν̇ + J̇ ν for the applied body-frame input τ."""
-    nud = (tau - nominal_forces(p, tr, nu)) / mass_vector(p)
+    nud = (tau - nominal_forces(p, tr, nu)) / p.mass_vector()
     return J_mul(tr, nud) + J_dot_mul(tr, nu, nu)
 
 
@@ -230,7 +225,7 @@ def eta_frame_matrices(p: VehicleParams, eta: Array, nu: Array) -> tuple[Array, 
     """(M_η, C_η, D_η) as full matrices: M J⁻¹, (C − M J⁻¹ J̇) J⁻¹, D J⁻¹."""
     Jinv = J_inv_matrix(eta)
     Jd = J_dot_matrix(eta, nu)
-    M = jnp.diag(mass_vector(p))
+    M = jnp.diag(p.mass_vector())
     C = coriolis_matrix(p, nu)
     D = jnp.diag(damping(p, nu))
     return M @ Jinv, (C - M @ Jinv @ Jd) @ Jinv, D @ Jinv

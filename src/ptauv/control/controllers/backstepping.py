@@ -3,24 +3,30 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
-from .._pytree import ParameterError, check, pytree_dataclass, static_field, to_plain
-from ..params import VehicleParams
-from ..plant import J_dot_mul, M_eta_inv_mul, M_eta_mul, body_command, nominal_forces
+from ... import registry
+from ...blocks import Param, option, param, pytree_block
+from ...model.params import VehicleParams
+from ...model.plant import J_dot_mul, M_eta_inv_mul, M_eta_mul, body_command, nominal_forces
+from ...paper import PAPER_P1, PAPER_THEOREM4_V2
+from ..base import Controller, Logged
 from ..pt import lemma2_residual, lemma2_time_bound, sig_pair
 from ..signals import Signals
-from .smc import aux_paper_rate
 
 LAWS = ("std", "paper")
-AUX2_MODES = ("paper", "none")
+AUX_MODES = ("paper", "none")
+_VEL = "m/s, m/s, m/s, rad/s, rad/s"
 
 
-@pytree_dataclass
-class PTBackstepping:
+@registry.register("controller", "backstepping")
+@pytree_block
+class PTBackstepping(Controller):
     """Nonsingular practical predefined-time backstepping (paper eq 33–47, SPEC 8).
 
     With k_c = π/(2 p1 T_c1) and z1 = η_e:
@@ -35,35 +41,49 @@ class PTBackstepping:
     ``aux="none"``: χ2 ≡ 0.
 
     Practical settling bound √2·T_c1 [s] (Lemma 2); residual set of Theorem 4 from
-    :meth:`residual_bound`. Units: c1, c2 [1/s]; T1, T_c1 [s]; ω1 [m²/s], ω2 [m²/s³].
+    :meth:`residual_bound`. A scenario file may give ``T_c`` (the practical bound) instead:
+    T_c1 = T_c/√2.
     """
 
-    c1: Any = 1.0
-    c2: Any = 1.0
-    T1: Any = 0.1
-    T_c1: Any = 15.0 / math.sqrt(2.0)
-    p1: Any = 7.0 / 13.0
-    omega1: Any = 1e-3
-    omega2: Any = 1e-3
-    k_chi: Any = 2.0
-    chi0: Any = 0.05
-    law: str = static_field("std")
-    aux: str = static_field("paper")
+    c1: Any = param(1.0, units="1/s", doc="first-step gain (paper Case 2)", gt=0)
+    c2: Any = param(1.0, units="1/s", doc="second-step gain (paper Case 2; the proof needs "
+                    "c2 > 1)", gt=0)
+    T1: Any = param(0.1, units="s", doc="filter time constant (paper Case 2)", gt=0)
+    T_c1: Any = param(15.0 / math.sqrt(2.0), units="s", doc="predefined time (paper: 15/√2)",
+                      gt=0)
+    p1: Any = param(PAPER_P1, doc="exponent (assumed 7/13, as Case 1)", gt=0, lt=1)
+    omega1: Any = param(1e-3, units="m²/s", doc="nonsingularity constant ω1 (paper)", gt=0)
+    omega2: Any = param(1e-3, units="m²/s³", doc="nonsingularity constant ω2 (paper)", gt=0)
+    k_chi: Any = param(2.0, units="1/s", doc="auxiliary-system gain k_χ2 (paper)", ge=0)
+    chi0: Any = param(0.05, units="m/s", doc="auxiliary-system switching radius χ20 (paper)",
+                      gt=0)
+    law: str = option("std", choices=LAWS, doc="std: u = −ū; paper: eq 45")
+    aux: str = option("paper", choices=lambda: [n for n in registry.names("aux")
+                                                if n in AUX_MODES],
+                      doc="auxiliary anti-saturation system (eq 47)")
 
-    name: ClassVar[str] = "backstepping"
+    logged: ClassVar[dict[str, Logged]] = {
+        "z2": Logged("second backstepping error z2", _VEL),
+        "chi": Logged("auxiliary-system state chi2", _VEL),
+        "alpha_c": Logged("filtered virtual control alpha_1c", _VEL),
+        "sigma1": Logged("filter error sigma1 = alpha_1c - alpha_1d", _VEL),
+        "alpha_c_dot": Logged("filter rate d(alpha_1c)/dt", "m/s², m/s², m/s², rad/s², rad/s²"),
+    }
+    file_inputs: ClassVar[dict[str, Param]] = {
+        "T_c": Param(None, units="s", gt=0, optional=True, name="T_c",
+                     doc="practical predefined bound √2·T_c1: if set, T_c1 = T_c/√2"),
+    }
 
-    def _validate(self) -> None:
-        if self.law not in LAWS:
-            raise ParameterError("law", self.law, f"one of {list(LAWS)}")
-        if self.aux not in AUX2_MODES:
-            raise ParameterError("aux", self.aux, f"one of {list(AUX2_MODES)}")
-        for f in ("c1", "c2", "T1", "T_c1", "omega1", "omega2", "chi0"):
-            check(f, getattr(self, f), lambda v: v > 0, f"{f} > 0")
-        check("k_chi", self.k_chi, lambda v: v >= 0, "k_chi ≥ 0")
-        check("p1", self.p1, lambda v: (v > 0) & (v < 1), "0 < p1 < 1")
+    @classmethod
+    def apply_inputs(cls, table: dict[str, Any]) -> dict[str, Any]:
+        table = dict(table)
+        T_c = table.pop("T_c", None)
+        if T_c is not None:
+            table["T_c1"] = T_c / math.sqrt(2.0)
+        return table
 
     @property
-    def affine_in_estimate(self) -> bool:
+    def affine_in_estimate(self) -> bool:  # type: ignore[override]
         """τ_c is affine in F_r (slope −I) for the ``std`` law only."""
         return self.law == "std"
 
@@ -128,13 +148,32 @@ class PTBackstepping:
                          tau_c: Array, tau_sat: Array, F_r: Array,
                          outputs: dict[str, Array]) -> dict[str, Array]:
         chi = state["chi"]
-        if self.aux == "paper":
+        aux = registry.get("aux", self.aux)
+        if self.aux == "none":
+            dchi = aux.rate(chi, outputs["z2"], chi, self.k_chi, self.chi0, chi)
+        else:
             a = M_eta_inv_mul(vehicle, sig.tr, tau_sat - tau_c)
             # PT_{T_c1}(χ2; p1, 15^{p1/2}) has the same constant k_c = π/(2 p1 T_c1)
-            dchi = aux_paper_rate(chi, outputs["z2"], a, self.k_chi, self.chi0, self._pt15(chi))
-        else:
-            dchi = jnp.zeros_like(chi)
+            dchi = aux.rate(chi, outputs["z2"], a, self.k_chi, self.chi0, self._pt15(chi))
         return {"alpha_c": outputs["alpha_c_dot"], "chi": dchi}
 
-    def to_dict(self) -> dict[str, Any]:
-        return to_plain(self)
+    def extra_metrics(self, t: np.ndarray, logs: Mapping[str, np.ndarray]) -> dict[str, Any]:
+        """``max_abs_chi`` and Theorem 4's residual bound (eq 56) next to what the run measured
+        after the bound √2·T_c1: V2 = ‖z1‖² + ‖z2‖² + ‖σ1‖² + ‖χ2‖² and ‖η_e‖."""
+        bound = self.bound()
+        rb = self.residual_bound()
+        after = np.asarray(t) >= bound - 1e-9
+        sq = lambda v: np.sum(np.asarray(logs[v]) ** 2, axis=1)
+        v2 = sq("eta_e") + sq("z2") + sq("sigma1") + sq("chi")
+        norm = np.sqrt(sq("eta_e"))
+        has = bool(np.any(after))
+        return {
+            "max_abs_chi": [float(v) for v in np.nanmax(np.abs(logs["chi"]), axis=0)],
+            "residual_bound_theorem4": {
+                "Gamma2": rb["Gamma2"], "V2_bound": rb["V2_bound"],
+                "eta_e_norm_bound": rb["eta_e_norm_bound"], "paper_value": PAPER_THEOREM4_V2,
+                "measured_V2_max_after_bound": float(v2[after].max()) if has else None,
+                "measured_eta_e_norm_max_after_bound": float(norm[after].max()) if has else None,
+                "measured_eta_e_norm_final": float(norm[-1]),
+            },
+        }

@@ -1,0 +1,340 @@
+"""Blocks: frozen, validated parameter containers that are also JAX pytrees — each parameter
+defined once, on the block.
+
+A block is a frozen dataclass whose fields are declared with :func:`param` (a number or a
+5-vector in DOF order, with its default, units, description and allowed range) or
+:func:`option` (a static choice that changes the computation, part of the pytree structure).
+Everything else derives from these declarations:
+
+- validation of concrete values in ``__post_init__`` (a :class:`ParameterError` naming the
+  field, the value and the allowed range), skipped when JAX rebuilds a block from tracers;
+- the scenario-file schema (:mod:`ptauv.scenario` builds one pydantic model per block class
+  from :func:`fields_of`), its validation and its error messages;
+- the plain-dict / TOML form (:func:`to_plain`) that ``ptauv show`` prints.
+
+Cross-field rules that a single range cannot express (e.g. an added mass below the rigid-body
+mass) live in the block's ``_validate`` method, which runs after the per-field checks.
+
+``pytree_block`` registers the class as a JAX pytree: parameters are leaves (so gains, initial
+states and faults batch under :func:`jax.vmap`), options are static. ``config_block`` makes a
+plain frozen, hashable dataclass (for static settings such as the integrator's).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+import jax
+import numpy as np
+
+T = TypeVar("T")
+
+DOF_NAMES: tuple[str, ...] = ("x", "y", "z", "theta", "psi")
+"""η-frame degrees of freedom in ptauv's fixed order: x, y, z (NED) [m], pitch θ, yaw ψ [rad]."""
+
+BODY_NAMES: tuple[str, ...] = ("u", "v", "w", "q", "r")
+"""Body-frame velocity components: surge u, sway v, heave w [m/s], pitch rate q, yaw rate r
+[rad/s]."""
+
+
+class ParameterError(ValueError):
+    """An invalid parameter value. The message names the field, the value and the allowed range."""
+
+    def __init__(self, field: str, value: Any, allowed: str, why: str = "") -> None:
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        self.why = why
+        msg = f"{field} = {fmt_value(value)} is invalid: allowed {allowed}"
+        if why:
+            msg += f" ({why})"
+        super().__init__(msg)
+
+
+def fmt_value(value: Any) -> str:
+    """A compact rendering of a scalar or array value for messages."""
+    try:
+        arr = np.asarray(value)
+    except Exception:  # noqa: BLE001  (any object: fall back to repr)
+        return repr(value)
+    if arr.dtype == object or arr.dtype.kind in "US":
+        return repr(value)
+    if arr.ndim == 0:
+        return repr(arr.item())
+    return np.array2string(arr, precision=6, separator=", ")
+
+
+# ---------------------------------------------------------------------------------------------
+# field declarations
+# ---------------------------------------------------------------------------------------------
+_OPS = {"gt": (">", np.greater), "ge": ("≥", np.greater_equal), "lt": ("<", np.less),
+        "le": ("≤", np.less_equal)}
+
+
+@dataclasses.dataclass(frozen=True)
+class Param:
+    """A numeric parameter: a scalar (``size=None``) or a vector of ``size`` values in DOF order.
+
+    ``gt``/``ge``/``lt``/``le`` bound every element; ``units`` and ``doc`` describe it (units
+    of a vector may be given per component as a tuple); ``why`` explains the range in messages.
+    ``optional`` allows ``None`` (e.g. a sampling period that may be absent).
+    """
+
+    default: Any
+    units: str | tuple[str, ...] = ""
+    doc: str = ""
+    size: int | None = None
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    why: str = ""
+    optional: bool = False
+    name: str = ""
+
+    def bounds(self) -> dict[str, float]:
+        return {k: v for k in ("gt", "ge", "lt", "le") if (v := getattr(self, k)) is not None}
+
+    def unit_text(self) -> str:
+        if isinstance(self.units, tuple):
+            return ", ".join(self.units)
+        return self.units
+
+    def allowed(self) -> str:
+        """The allowed range in words, e.g. ``T_s > 0 s`` or ``0 ≤ k < 1``."""
+        b = self.bounds()
+        unit = "" if isinstance(self.units, tuple) or not self.units else f" {self.units}"
+        lo = [(k, v) for k, v in b.items() if k in ("gt", "ge")]
+        hi = [(k, v) for k, v in b.items() if k in ("lt", "le")]
+        what = self.name
+        if lo and hi:
+            (lk, lv), (hk, hv) = lo[0], hi[0]
+            lsym = "<" if lk == "gt" else "≤"
+            return f"{_num(lv)} {lsym} {what} {_OPS[hk][0]} {_num(hv)}{unit}"
+        if lo:
+            k, v = lo[0]
+            return f"{what} {_OPS[k][0]} {_num(v)}{unit}"
+        if hi:
+            k, v = hi[0]
+            return f"{_OPS[k][0]} {_num(v)}{unit}"
+        return f"a finite number{unit}" if not self.size else f"{self.size} finite numbers"
+
+    def check(self, value: Any) -> np.ndarray | None:
+        """Convert a concrete value to float64 and check its shape, finiteness and range."""
+        if value is None:
+            if self.optional:
+                return None
+            raise ParameterError(self.name, value, self.allowed())
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(self.name, value, "a real number" if self.size is None else
+                                 f"{self.size} real numbers") from exc
+        if self.size is not None and (arr.ndim == 0 or arr.shape[-1] != self.size):
+            raise ParameterError(self.name, value, f"a vector of {self.size} values in DOF order "
+                                 f"{list(DOF_NAMES)}" if self.size == 5 else
+                                 f"a vector of {self.size} values")
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(self.name, value, "finite values (must be a finite number)")
+        for key, bound in self.bounds().items():
+            if not np.all(_OPS[key][1](arr, bound)):
+                raise ParameterError(self.name, value, self.allowed(), self.why)
+        return arr
+
+
+def _num(v: float) -> str:
+    if v == math.pi / 2:
+        return "π/2"
+    return f"{v:g}"
+
+
+@dataclasses.dataclass(frozen=True)
+class Option:
+    """A static choice (part of the pytree structure: a change recompiles).
+
+    ``choices`` is a tuple of allowed strings, or a callable returning them (e.g. from a
+    registry, so that plugins extend it), or ``None`` for a boolean flag.
+    """
+
+    default: Any
+    choices: tuple[str, ...] | Callable[[], Sequence[str]] | None = None
+    doc: str = ""
+    name: str = ""
+
+    def allowed_values(self) -> tuple[Any, ...]:
+        if self.choices is None:
+            return (True, False)
+        c = self.choices() if callable(self.choices) else self.choices
+        return tuple(c)
+
+    def check(self, value: Any) -> Any:
+        allowed = self.allowed_values()
+        if self.choices is None:
+            if not isinstance(value, bool):
+                raise ParameterError(self.name, value, "true or false")
+        elif value not in allowed:
+            raise ParameterError(self.name, value, f"one of {list(allowed)}")
+        return value
+
+
+def param(default: Any, *, units: str | tuple[str, ...] = "", doc: str = "",
+          size: int | None = None, gt: float | None = None, ge: float | None = None,
+          lt: float | None = None, le: float | None = None, why: str = "",
+          optional: bool = False) -> Any:
+    """Declare a numeric block parameter (a pytree leaf); see :class:`Param`."""
+    if size is None and isinstance(default, (tuple, list)):
+        size = len(default)
+    spec = Param(default=default, units=units, doc=doc, size=size, gt=gt, ge=ge, lt=lt, le=le,
+                 why=why, optional=optional)
+    return dataclasses.field(default=default, metadata={"ptauv": spec})
+
+
+def option(default: Any, *, choices: tuple[str, ...] | Callable[[], Sequence[str]] | None = None,
+           doc: str = "") -> Any:
+    """Declare a static option of a block (part of the pytree structure); see :class:`Option`."""
+    spec = Option(default=default, choices=choices, doc=doc)
+    return dataclasses.field(default=default, metadata={"ptauv": spec, "static": True})
+
+
+def sub_block(default: Any) -> Any:
+    """Declare a nested block (a table inside the block's table in files)."""
+    return dataclasses.field(default=default, metadata={"ptauv_block": True})
+
+
+def spec_of(f: dataclasses.Field) -> Param | Option | None:
+    """The :class:`Param` or :class:`Option` of a dataclass field (with its name), if any."""
+    spec = f.metadata.get("ptauv")
+    if spec is None:
+        return None
+    return dataclasses.replace(spec, name=f.name)
+
+
+def fields_of(cls: type) -> list[tuple[str, Param | Option | type]]:
+    """The declared fields of a block class in order: (name, Param | Option | nested block
+    class). Fields without a declaration are skipped."""
+    out: list[tuple[str, Any]] = []
+    for f in dataclasses.fields(cls):
+        spec = spec_of(f)
+        if spec is not None:
+            out.append((f.name, spec))
+        elif f.metadata.get("ptauv_block"):
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            out.append((f.name, type(default)))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# block decorators
+# ---------------------------------------------------------------------------------------------
+def is_concrete(value: Any) -> bool:
+    """True for Python numbers, sequences of numbers and concrete (non-traced) arrays."""
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, (int, float, np.ndarray, np.number)):
+        return True
+    if isinstance(value, (list, tuple)):
+        return all(is_concrete(v) for v in value)
+    if isinstance(value, jax.Array):
+        return not isinstance(value, jax.core.Tracer)
+    return False
+
+
+def _post_init(self: Any) -> None:
+    concrete = True
+    for f in dataclasses.fields(self):
+        v = getattr(self, f.name)
+        spec = spec_of(f)
+        if isinstance(spec, Option):
+            spec.check(v)
+        elif isinstance(spec, Param):
+            if v is None and spec.optional:
+                continue
+            if is_concrete(v):
+                arr = spec.check(v)
+                if getattr(self, "_ptauv_config", False):  # hashable: floats and tuples
+                    if spec.size is not None:
+                        object.__setattr__(self, f.name, tuple(float(x) for x in arr))
+                    elif isinstance(v, (int, np.integer)):
+                        object.__setattr__(self, f.name, float(v))
+                elif spec.size is not None:  # vectors become float64 arrays
+                    if not isinstance(v, np.ndarray) or v.dtype != np.float64:
+                        object.__setattr__(self, f.name, arr)
+                elif isinstance(v, (int, np.integer)):  # scalars stay Python floats / arrays
+                    object.__setattr__(self, f.name, float(v))
+            elif not getattr(v, "_ptauv_block", False):
+                concrete = False  # traced: validated already on the concrete input
+        elif not getattr(v, "_ptauv_block", False) and not is_concrete(v):
+            concrete = False
+    if concrete and hasattr(self, "_validate"):
+        self._validate()
+
+
+def pytree_block(cls: type[T]) -> type[T]:
+    """Make ``cls`` a frozen, validated dataclass registered as a JAX pytree (parameters and
+    nested blocks are children, options are static)."""
+    cls.__post_init__ = _post_init  # type: ignore[attr-defined]
+    cls._ptauv_block = True  # type: ignore[attr-defined]
+    cls = dataclasses.dataclass(frozen=True)(cls)
+    jax.tree_util.register_dataclass(cls)
+    return cls
+
+
+def config_block(cls: type[T]) -> type[T]:
+    """Make ``cls`` a frozen, validated, hashable dataclass (static settings, not a pytree)."""
+    cls.__post_init__ = _post_init  # type: ignore[attr-defined]
+    cls._ptauv_block = True  # type: ignore[attr-defined]
+    cls._ptauv_config = True  # type: ignore[attr-defined]
+    return dataclasses.dataclass(frozen=True)(cls)
+
+
+def check(field: str, value: Any, ok: Callable[[np.ndarray], Any], allowed: str,
+          why: str = "") -> None:
+    """Raise :class:`ParameterError` unless ``ok(value)`` holds for every element (for the
+    cross-field rules of a block's ``_validate``)."""
+    if not np.all(ok(np.asarray(value))):
+        raise ParameterError(field, value, allowed, why)
+
+
+# ---------------------------------------------------------------------------------------------
+# plain data
+# ---------------------------------------------------------------------------------------------
+def to_plain(obj: Any) -> Any:
+    """Convert a (nested) block to plain Python types (for TOML/JSON). A registered block is
+    tagged with its ``kind`` (the name it is registered under)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        out: dict[str, Any] = {}
+        kind = getattr(type(obj), "kind", None)
+        if isinstance(kind, str):
+            out["kind"] = kind
+        for f in dataclasses.fields(obj):
+            out[f.name] = to_plain(getattr(obj, f.name))
+        return out
+    if isinstance(obj, (np.ndarray, jax.Array)):
+        arr = np.asarray(obj)
+        return arr.item() if arr.ndim == 0 else arr.tolist()
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, tuple):
+        return [to_plain(v) for v in obj]
+    return obj
+
+
+def stack(items: Sequence[T]) -> T:
+    """Stack identically-structured pytrees along a new leading (batch) axis."""
+    if not items:
+        raise ValueError("cannot stack an empty sequence")
+    treedefs = {jax.tree_util.tree_structure(it) for it in items}
+    if len(treedefs) != 1:
+        raise ValueError(
+            "all scenarios in a batch must share one structure (same controller, observer, "
+            "reference and disturbance types and static options); got "
+            f"{len(treedefs)} different structures")
+    return jax.tree_util.tree_map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *items)
+
+
+def unstack(batched: T, n: int) -> list[T]:
+    """The ``n`` single pytrees of a batched one (inverse of :func:`stack`)."""
+    return [jax.tree_util.tree_map(lambda a, i=i: np.asarray(a)[i], batched) for i in range(n)]

@@ -1,0 +1,80 @@
+"""External disturbances d(t), body frame [N, N, N, N·m, N·m] (SPEC section 4).
+
+A disturbance is a registered block (kind ``disturbance``) callable as ``d(t)``; its
+``scaled(s)`` copy multiplies the disturbance by ``s`` (sweeps sample amplitude scales).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import jax.numpy as jnp
+from jax import Array
+
+from ..blocks import param, pytree_block, to_plain
+from ..registry import register
+
+_FORCE_UNITS = ("N", "N", "N", "N·m", "N·m")
+
+
+class Disturbance:
+    """Base class of disturbance blocks: ``d(t)`` body frame [N, N, N, N·m, N·m]."""
+
+    kind: str
+
+    def __call__(self, t: Array) -> Array:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def scaled(self, s: Any) -> Disturbance:
+        """This disturbance multiplied by ``s`` (a scalar, or one per run of a batch)."""
+        raise NotImplementedError
+
+    def to_dict(self) -> dict[str, Any]:
+        return to_plain(self)
+
+
+@register("disturbance", "sinusoidal")
+@pytree_block
+class SinusoidalDisturbance(Disturbance):
+    """d_i(t) = offset_i + amplitude_i · sin(omega_i t + phase_i).
+
+    The default is the paper's eq 58 in 5-DOF order (the roll term dropped):
+    d = [−1.5 sin 0.6t, −sin 0.5t, −2 sin 0.4t, −3 cos 0.3t, −2 sin 0.1t].
+    """
+
+    amplitude: Any = param((-1.5, -1.0, -2.0, -3.0, -2.0), units=_FORCE_UNITS,
+                           doc="amplitude per DOF (paper eq 58)")
+    omega: Any = param((0.6, 0.5, 0.4, 0.3, 0.1), units="rad/s", doc="angular frequency")
+    phase: Any = param((0.0, 0.0, 0.0, math.pi / 2, 0.0), units="rad", doc="phase")
+    offset: Any = param((0.0, 0.0, 0.0, 0.0, 0.0), units=_FORCE_UNITS, doc="constant offset")
+
+    @classmethod
+    def zero(cls) -> SinusoidalDisturbance:
+        """A sinusoidal disturbance with zero amplitude and offset."""
+        z = (0.0,) * 5
+        return cls(amplitude=z, omega=z, phase=z, offset=z)
+
+    def __call__(self, t: Array) -> Array:
+        return self.offset + self.amplitude * jnp.sin(self.omega * t + self.phase)
+
+    def scaled(self, s: Any) -> SinusoidalDisturbance:
+        """The amplitude multiplied by ``s`` (``s`` of shape (n,) scales a batch of n)."""
+        import dataclasses
+
+        import numpy as np
+
+        amp = np.asarray(self.amplitude) * np.asarray(s, dtype=float)[..., None]
+        return dataclasses.replace(self, amplitude=amp)
+
+
+@register("disturbance", "none")
+@pytree_block
+class NoDisturbance(Disturbance):
+    """d(t) ≡ 0."""
+
+    def __call__(self, t: Array) -> Array:
+        return jnp.zeros(5) * t
+
+    def scaled(self, s: Any) -> NoDisturbance:
+        return self

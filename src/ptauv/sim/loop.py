@@ -1,0 +1,376 @@
+"""The one closed-loop simulator (SPEC section 9).
+
+Classical fixed-step RK4 over the whole closed-loop state (plant η, ν plus the controller's and
+the observer's own states), the controller evaluated at every RK4 stage (continuous-time
+controller, the paper's setting) or, with ``SimConfig.control_period``, sampled and held
+(zero-order hold) over each control period. Time advances in ``jax.lax.scan``; batches run under
+``jax.vmap``; one compilation per structure (the types and static options of the scenario's
+blocks, and the :class:`SimConfig`).
+
+A run stops (freezes its state) at the first step whose state is non-finite or whose pitch reaches
+``pitch_limit_deg``; the :class:`SimResult` records the step, the reason and the component.
+This module returns plain arrays; :mod:`ptauv.sim.results` turns them into an xarray Dataset.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import Array
+
+from ..blocks import (
+    DOF_NAMES,
+    ParameterError,
+    config_block,
+    param,
+    pytree_block,
+    sub_block,
+    to_plain,
+)
+from ..control.base import Controller, Observer
+from ..control.controllers.smc import PTSlidingMode
+from ..control.observers.paper import PaperObserver
+from ..control.signals import Signals
+from ..model.actuators import ActuatorParams, lumped_disturbance, solve_fault_loop
+from ..model.disturbances import Disturbance, SinusoidalDisturbance
+from ..model.params import VehicleParams
+from ..model.plant import J_mul, nominal_forces, trig
+from ..model.references import Reference, Spiral
+from ..paper import PAPER_ETA0_IC1
+from .integrate import rk4_step
+
+FAIL_NONE, FAIL_NONFINITE, FAIL_PITCH = 0, 1, 2
+FAIL_LABELS = {FAIL_NONE: "ok", FAIL_NONFINITE: "non-finite state", FAIL_PITCH: "pitch limit"}
+
+ORACLE_MAX_ITERATIONS = 40
+ORACLE_TOLERANCE = 1e-12
+"""The oracle observer's algebraic loop, for controllers not affine in F_r, is solved by fixed-point
+iteration τ ← command(F_known + f_l(sat τ)) until the relative change is below ORACLE_TOLERANCE
+(contraction ≈ max k for the paper's faults) or ORACLE_MAX_ITERATIONS is reached."""
+
+_ETA_UNITS = ("m", "m", "m", "rad", "rad")
+_NU_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s")
+
+
+@pytree_block
+class Scenario:
+    """Everything that defines one closed-loop run (all numeric leaves are batchable).
+
+    The default is the paper's Case 1 from initial state 1: the vehicle of Tables 1–2, the
+    paper's faults and disturbance, the spiral, the predefined-time sliding-mode controller with
+    the paper's auxiliary system and the paper (oracle) observer.
+
+    Attributes:
+        vehicle, actuator, disturbance, reference, controller, observer: the blocks.
+        eta0: initial η [m, m, m, rad, rad] (NED); nu0: initial ν [m/s, m/s, m/s, rad/s, rad/s].
+    """
+
+    vehicle: VehicleParams = sub_block(VehicleParams())
+    actuator: ActuatorParams = sub_block(ActuatorParams())
+    disturbance: Disturbance = sub_block(SinusoidalDisturbance())
+    reference: Reference = sub_block(Spiral())
+    controller: Controller = sub_block(PTSlidingMode())
+    observer: Observer = sub_block(PaperObserver())
+    eta0: Any = param(PAPER_ETA0_IC1, units=_ETA_UNITS, doc="initial η (paper eq 59, state 1)")
+    nu0: Any = param((0.0,) * 5, units=_NU_UNITS, doc="initial ν (assumed 0)")
+
+    def _validate(self) -> None:
+        th = np.asarray(self.eta0)[..., 3]
+        if np.any(np.abs(th) >= np.pi / 2):
+            raise ParameterError("eta0[3]", th, "|θ(0)| < π/2 rad",
+                                 "J(η) is singular at cos θ = 0")
+        for name, base in (("disturbance", Disturbance), ("reference", Reference),
+                           ("controller", Controller), ("observer", Observer)):
+            if not isinstance(getattr(self, name), base):
+                raise ParameterError(name, type(getattr(self, name)).__name__,
+                                     f"a {base.__name__} block")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested mapping of every parameter, each block tagged with its ``kind``."""
+        return to_plain(self)
+
+
+@config_block
+class SimConfig:
+    """Integration settings (static: a change recompiles). ``t_final``, ``log_interval`` and
+    ``control_period`` must be whole numbers of steps ``dt``, and ``log_interval`` must divide
+    ``t_final``."""
+
+    dt: float = param(1e-3, units="s", doc="RK4 step", gt=0, le=0.1)
+    t_final: float = param(100.0, units="s", doc="horizon (the paper's figures: 100 s)", gt=0,
+                           le=1e6)
+    log_interval: float = param(0.01, units="s", doc="output decimation (settling-time "
+                                "resolution)", gt=0)
+    control_period: float | None = param(None, units="s", doc="sampled (zero-order-hold) "
+                                         "controller period; absent = continuous-time "
+                                         "controller evaluated at every RK4 stage", gt=0,
+                                         optional=True)
+    pitch_limit_deg: float = param(85.0, units="deg", doc="|θ| at which a run is stopped", gt=0,
+                                   lt=90, why="J(η) is singular at |θ| = 90°")
+
+    def _validate(self) -> None:
+        self._whole("t_final", self.t_final, self.dt)
+        li = self._whole("log_interval", self.log_interval, self.dt)
+        if self.n_steps % li:
+            raise ParameterError("log_interval", self.log_interval,
+                                 f"a divisor of t_final = {self.t_final} s in whole steps of dt")
+        if self.control_period is not None:
+            self._whole("control_period", self.control_period, self.dt)
+
+    @staticmethod
+    def _whole(name: str, value: float, dt: float) -> int:
+        n = round(value / dt)
+        if n < 1 or abs(n * dt - value) > 1e-9 * max(1.0, value):
+            raise ParameterError(name, value, f"a whole multiple of dt = {dt} s")
+        return n
+
+    @property
+    def n_steps(self) -> int:
+        return round(self.t_final / self.dt)
+
+    @property
+    def log_every(self) -> int:
+        return round(self.log_interval / self.dt)
+
+    @property
+    def control_every(self) -> int:
+        return 0 if self.control_period is None else round(self.control_period / self.dt)
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.arange(self.n_steps // self.log_every + 1) * self.log_every * self.dt
+
+
+class LoopState(NamedTuple):
+    """The closed-loop state: plant (η, ν) and the controller's and observer's own states."""
+
+    eta: Array
+    nu: Array
+    ctrl: Any
+    obs: Any
+
+
+class Carry(NamedTuple):
+    """The time loop's carry: step counter, state, held command (sampled control) and the
+    failure record (code, step, flattened-state index)."""
+
+    k: Array
+    X: LoopState
+    hold: Array
+    code: Array
+    k_fail: Array
+    i_fail: Array
+
+
+class SimResult(NamedTuple):
+    """What a run returns (arrays; batched runs have a leading run axis).
+
+    logs: name → (time, 5) samples at the log instants (η, ν, η_d, η_e, τ_c, sat(τ_c), τ_act,
+    F_r, f_l, d and the controller's internals). final: the last (finite) :class:`LoopState`.
+    fail_code: ``FAIL_NONE`` / ``FAIL_NONFINITE`` / ``FAIL_PITCH``; fail_step: the step of the
+    failure (−1 if none); fail_index: the flattened-state component that failed.
+    """
+
+    logs: dict[str, Array]
+    final: LoopState
+    fail_code: Array
+    fail_step: Array
+    fail_index: Array
+
+
+# ---------------------------------------------------------------------------------------------
+# closed-loop right-hand side
+# ---------------------------------------------------------------------------------------------
+def signals(scn: Scenario, t: Array, eta: Array, nu: Array) -> Signals:
+    """What the controller and observer see at time t [s] for plant state (η, ν)."""
+    tr = trig(eta)
+    eta_d, deta_d, ddeta_d = scn.reference(t)
+    return Signals(t, eta, nu, tr, eta_d, deta_d, ddeta_d, eta - eta_d, J_mul(tr, nu) - deta_d)
+
+
+def initial_state(scn: Scenario) -> LoopState:
+    """Closed-loop state at t = 0: plant, controller and observer parts."""
+    eta = jnp.asarray(scn.eta0, dtype=jnp.float64)
+    nu = jnp.asarray(scn.nu0, dtype=jnp.float64)
+    sig = signals(scn, jnp.asarray(0.0), eta, nu)
+    return LoopState(eta, nu, scn.controller.init_state(sig, scn.vehicle),
+                     scn.observer.init_state(sig, scn.vehicle))
+
+
+def closed_loop(scn: Scenario, t: Array, X: LoopState,
+                tau_hold: Array | None = None, update: Array | bool = True
+                ) -> tuple[LoopState, dict[str, Array]]:
+    """d X / dt and the logged signals at (t, X).
+
+    With ``tau_hold`` (sampled controller) the command applied is the held one unless ``update``
+    is true, in which case the freshly computed command is applied (and returned as ``tau_c``).
+    """
+    veh, act = scn.vehicle, scn.actuator
+    eta, nu = X.eta, X.nu
+    sig = signals(scn, t, eta, nu)
+    d = scn.disturbance(t)
+    tau_max = jnp.asarray(act.tau_max)
+    F_known = scn.observer.estimate(X.obs, sig, veh)
+    tau_c, outs = scn.controller.command(X.ctrl, sig, veh, F_known)
+    if scn.observer.oracle:
+        k, tau_a = act.fault.at(t)
+        if scn.controller.affine_in_estimate:
+            # τ = τ_pre − f_l(τ) = τ_pre + k sat(τ) + τ_a − d  →  closed form per DOF
+            tau_c = solve_fault_loop(tau_c + tau_a - d, k, tau_max)
+        else:
+            tau_c, outs = _solve_oracle_loop(scn, X, sig, F_known, tau_c, outs, d, t)
+    if tau_hold is not None:
+        tau_c = jnp.where(update, tau_c, tau_hold)
+    tau_sat = act.saturate(tau_c)
+    f_l = lumped_disturbance(act, tau_sat, d, t)
+    F_r = F_known + f_l if scn.observer.oracle else F_known
+    tau_act = tau_sat + f_l
+    mvec = veh.mass_vector()
+    nud = (tau_act - nominal_forces(veh, sig.tr, nu)) / mvec
+    dX = LoopState(
+        J_mul(sig.tr, nu),
+        nud,
+        scn.controller.state_derivative(X.ctrl, sig, veh, tau_c, tau_sat, F_r, outs),
+        scn.observer.state_derivative(X.obs, sig, veh, tau_sat, f_l),
+    )
+    logged = {"eta_d": sig.eta_d, "eta_e": sig.eta_e, "tau_c": tau_c, "tau_sat": tau_sat,
+              "tau_act": tau_act, "F_r": F_r, "f_l": f_l, "d": d, **outs}
+    return dX, logged
+
+
+def _solve_oracle_loop(scn: Scenario, X: LoopState, sig: Signals, F_known: Array,
+                       tau0: Array, outs0: dict[str, Array], d: Array, t: Array
+                       ) -> tuple[Array, dict[str, Array]]:
+    act = scn.actuator
+
+    def body(c: tuple) -> tuple:
+        i, tau, _, _ = c
+        F_it = F_known + lumped_disturbance(act, act.saturate(tau), d, t)
+        tau_new, outs = scn.controller.command(X.ctrl, sig, scn.vehicle, F_it)
+        return i + 1, tau_new, tau, outs
+
+    def cond(c: tuple) -> Array:
+        i, tau, prev, _ = c
+        change = jnp.max(jnp.abs(tau - prev)) / (1.0 + jnp.max(jnp.abs(tau)))
+        return (i < ORACLE_MAX_ITERATIONS) & (change > ORACLE_TOLERANCE)
+
+    c0 = body((0, tau0, tau0, outs0))
+    _, tau, _, outs = jax.lax.while_loop(cond, body, c0)
+    return tau, outs
+
+
+def rk4_closed_loop(scn: Scenario, t: Array, X: LoopState, dt: float,
+                    tau_hold: Array | None = None, update: Array | bool = True
+                    ) -> tuple[LoopState, Array]:
+    """One RK4 step of the closed loop; returns (X(t+dt), the command applied)."""
+    f = partial(closed_loop, scn, tau_hold=tau_hold, update=update)
+    rest = None
+    if tau_hold is not None:  # stages 2-4 hold the command chosen at stage 1
+        rest = lambda o1: partial(closed_loop, scn, tau_hold=o1["tau_c"], update=False)
+    Xn, o1 = rk4_step(f, t, X, dt, rest)
+    return Xn, o1["tau_c"]
+
+
+def _flat(X: Any) -> Array:
+    leaves = [jnp.ravel(v) for v in jax.tree_util.tree_leaves(X)]
+    return jnp.concatenate(leaves)
+
+
+def state_labels(scn: Scenario) -> list[str]:
+    """Human-readable names of the flattened closed-loop state components (for error messages),
+    in the order of the failure index."""
+    X = jax.eval_shape(initial_state, scn)
+    labels = []
+    for path, leaf in jax.tree_util.tree_flatten_with_path(X)[0]:
+        name = ".".join(str(getattr(k, "key", getattr(k, "name", getattr(k, "idx", k))))
+                        for k in path)
+        n = int(np.prod(leaf.shape)) if leaf.shape else 1
+        if name in ("eta", "nu") and n == 5:
+            comp = DOF_NAMES if name == "eta" else ("u", "v", "w", "q", "r")
+            labels += [f"{name}[{i}] ({comp[i]})" for i in range(5)]
+        else:
+            labels += [f"{name}[{i}]" for i in range(n)] if leaf.shape else [name]
+    return labels
+
+
+def failure_quantity(code: int, index: int, cfg: SimConfig, labels: list[str]) -> str:
+    """The quantity that stopped a run: the pitch limit, or the first non-finite state
+    component named by ``labels`` (from :func:`state_labels`)."""
+    if code == FAIL_PITCH:
+        return f"eta[3] (theta): |θ| ≥ {cfg.pitch_limit_deg}°"
+    return labels[index] if index < len(labels) else f"state[{index}]"
+
+
+def _run(scn: Scenario, cfg: SimConfig) -> SimResult:
+    """Simulate one scenario (pure; jit/vmap it)."""
+    dt = cfg.dt
+    n_ctrl = cfg.control_every
+    sampled = n_ctrl > 0
+    pitch_lim = math.radians(cfg.pitch_limit_deg)
+
+    def step(c: Carry, _: None) -> tuple[Carry, None]:
+        t = c.k * dt
+        if sampled:
+            Xn, tau_used = rk4_closed_loop(scn, t, c.X, dt, c.hold, (c.k % n_ctrl) == 0)
+        else:
+            Xn, tau_used = rk4_closed_loop(scn, t, c.X, dt)
+        flat = _flat(Xn)
+        finite = jnp.isfinite(flat)
+        all_finite = jnp.all(finite)
+        pitch_ok = jnp.abs(Xn.eta[3]) < pitch_lim
+        ok = all_finite & pitch_ok
+        fresh_fail = (c.code == FAIL_NONE) & ~ok
+        new_code = jnp.where(all_finite, FAIL_PITCH, FAIL_NONFINITE)
+        code = jnp.where(fresh_fail, new_code, c.code)
+        k_fail = jnp.where(fresh_fail, c.k + 1, c.k_fail)
+        i_fail = jnp.where(fresh_fail, jnp.where(all_finite, 3, jnp.argmin(finite)), c.i_fail)
+        keep = code == FAIL_NONE
+        X = jax.tree_util.tree_map(lambda a, b: jnp.where(keep, a, b), Xn, c.X)
+        hold = jnp.where(keep, tau_used, c.hold) if sampled else c.hold
+        return Carry(c.k + 1, X, hold, code, k_fail, i_fail), None
+
+    def logged_at(c: Carry) -> dict[str, Array]:
+        t = c.k * dt
+        if sampled:
+            _, o = closed_loop(scn, t, c.X, c.hold, (c.k % n_ctrl) == 0)
+        else:
+            _, o = closed_loop(scn, t, c.X)
+        return {"eta": c.X.eta, "nu": c.X.nu, **o}
+
+    def outer(c: Carry, _: None) -> tuple[Carry, dict[str, Array]]:
+        log = logged_at(c)
+        c, _ = jax.lax.scan(step, c, None, length=cfg.log_every)
+        return c, log
+
+    zero_i = jnp.asarray(0, dtype=jnp.int64)
+    carry0 = Carry(zero_i, initial_state(scn), jnp.zeros(5), zero_i,
+                   jnp.asarray(-1, dtype=jnp.int64), zero_i)
+    n_outer = cfg.n_steps // cfg.log_every
+    carry, logs = jax.lax.scan(outer, carry0, None, length=n_outer)
+    last = logged_at(carry)
+    logs = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b[None]]), logs, last)
+    return SimResult(logs, carry.X, carry.code, carry.k_fail, carry.i_fail)
+
+
+_run_single = jax.jit(_run, static_argnums=1)
+
+
+@partial(jax.jit, static_argnums=1)
+def _run_batch(scn: Scenario, cfg: SimConfig) -> SimResult:
+    return jax.vmap(lambda s: _run(s, cfg))(scn)
+
+
+def run(scn: Scenario, cfg: SimConfig | None = None) -> SimResult:
+    """Simulate one scenario (compiled once per structure); returns JAX arrays."""
+    return _run_single(scn, cfg or SimConfig())
+
+
+def run_batch(batch: Scenario, cfg: SimConfig | None = None) -> SimResult:
+    """Simulate a batch: ``batch`` is a :class:`Scenario` whose leaves carry a leading run axis
+    (see :func:`ptauv.blocks.stack`); compiled ``jit ∘ vmap``."""
+    return _run_batch(batch, cfg or SimConfig())

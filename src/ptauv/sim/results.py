@@ -1,0 +1,239 @@
+"""Simulation results as an :class:`xarray.Dataset`, NetCDF and CSV (CF-style metadata).
+
+Dimensions: ``run`` (batches), ``time`` [s], ``dof`` (η frame: x, y, z, theta, psi) and ``body``
+(body-frame velocity components u, v, w, q, r). Variables: ``eta`` η, ``nu`` ν (body), ``eta_d``
+reference, ``eta_e`` = η − η_d, ``tau_c`` commanded input (body), ``tau_sat`` = sat(τ_c) (body),
+``tau_act`` = (I−K)sat(τ_c) − τ_a + d acting on the hull (body), ``F_r`` the observer's estimate,
+``f_l`` the true lumped disturbance, ``d`` the external disturbance, plus the controller's own
+internals (described by the controller's ``logged``). Forces are body frame along surge, sway,
+heave, pitch, yaw and share the ``dof`` labels. Per run: ``status`` (0 ok, 1 non-finite, 2 pitch
+limit), ``fail_time`` [s] (NaN if ok) and ``fail_quantity``.
+
+Every variable has CF ``long_name`` and ``units``; because the component axis mixes lengths and
+angles (or forces and moments), ``units`` lists the units of the five components in order
+(e.g. ``"m, m, m, rad, rad"``).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import jax
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from ..blocks import BODY_NAMES, DOF_NAMES, stack, unstack
+from .loop import (
+    FAIL_LABELS,
+    FAIL_NONE,
+    Scenario,
+    SimConfig,
+    SimResult,
+    failure_quantity,
+    run,
+    run_batch,
+    state_labels,
+)
+
+_F = "N, N, N, N·m, N·m"
+LOOP_VARIABLES: dict[str, tuple[str, str, str]] = {
+    "eta": ("position (NED) and attitude eta", "m, m, m, rad, rad", "dof"),
+    "nu": ("body-frame velocity nu", "m/s, m/s, m/s, rad/s, rad/s", "body"),
+    "eta_d": ("reference eta_d", "m, m, m, rad, rad", "dof"),
+    "eta_e": ("tracking error eta - eta_d", "m, m, m, rad, rad", "dof"),
+    "tau_c": ("commanded input tau_c (body frame)", _F, "dof"),
+    "tau_sat": ("applied input sat(tau_c) (body frame)", _F, "dof"),
+    "tau_act": ("input acting on the hull (I-K) sat(tau_c) - tau_a + d (body frame)", _F, "dof"),
+    "F_r": ("observer estimate F_r of the lumped disturbance (body frame)", _F, "dof"),
+    "f_l": ("true lumped disturbance f_l = -K sat(tau_c) - tau_a + d (body frame)", _F, "dof"),
+    "d": ("external disturbance d (body frame)", _F, "dof"),
+}
+"""Every loop-level logged variable: (long_name, units, component axis)."""
+
+
+class SimulationDiverged(RuntimeError):
+    """A run went non-finite or past the pitch limit. Carries the time, quantity and state."""
+
+    def __init__(self, t: float, quantity: str, reason: str, state: dict[str, np.ndarray],
+                 run: int | None = None) -> None:
+        self.t, self.quantity, self.reason, self.state, self.run = t, quantity, reason, state, run
+        where = "" if run is None else f"run {run}: "
+        eta = np.array2string(np.asarray(state.get("eta")), precision=4, separator=", ")
+        nu = np.array2string(np.asarray(state.get("nu")), precision=4, separator=", ")
+        super().__init__(f"{where}simulation stopped at t = {t:.6g} s: {reason} in {quantity} "
+                         f"(last finite state η = {eta}, ν = {nu})")
+
+
+def _version() -> str:
+    from .. import __version__
+
+    return __version__
+
+
+def to_dataset(res: SimResult, cfg: SimConfig, scenarios: Sequence[Scenario],
+               names: Sequence[str]) -> xr.Dataset:
+    """Build the Dataset from a batched :class:`SimResult` (NumPy or JAX arrays, leading run
+    axis) of ``scenarios`` named ``names``."""
+    times = cfg.times
+    codes = np.asarray(res.fail_code, dtype=np.int64)
+    fail_t = np.where(codes != FAIL_NONE, np.asarray(res.fail_step) * cfg.dt, np.nan)
+    ctrl_logged = type(scenarios[0].controller).logged
+    data_vars: dict[str, Any] = {}
+    bad = codes != FAIL_NONE
+    for key, arr in res.logs.items():
+        a = np.asarray(arr)
+        if a.dtype != np.float64:
+            raise TypeError(f"result {key} is {a.dtype}, expected float64 (is x64 enabled?)")
+        if np.any(bad):  # mask everything logged after a failure
+            a = a.copy()
+            mask = times[None, :] > fail_t[:, None]
+            a[mask & bad[:, None]] = np.nan
+        if key in LOOP_VARIABLES:
+            long_name, units, dim = LOOP_VARIABLES[key]
+        elif key in ctrl_logged:
+            long_name, units, dim = ctrl_logged[key]
+        else:
+            long_name, units, dim = key, "", "dof"
+        dims = ("run", "time", dim) if a.ndim == 3 else ("run", "time")
+        data_vars[key] = (dims, a, {"long_name": long_name, "units": units})
+    # one structure per batch: the state labels are the same for every run
+    labels = state_labels(scenarios[0]) if np.any(bad) else []
+    quantities = ["" if codes[i] == FAIL_NONE else
+                  failure_quantity(int(codes[i]), int(np.asarray(res.fail_index)[i]), cfg,
+                                   labels)
+                  for i in range(len(scenarios))]
+    data_vars["status"] = (("run",), codes, {"long_name": "run status",
+                                             "flag_values": np.array(list(FAIL_LABELS)),
+                                             "flag_meanings": "ok non_finite_state pitch_limit",
+                                             "meaning": json.dumps(FAIL_LABELS)})
+    data_vars["fail_time"] = (("run",), fail_t, {"long_name": "time the run stopped (NaN: ok)",
+                                                 "units": "s"})
+    data_vars["fail_quantity"] = (("run",), np.array(quantities, dtype=object),
+                                  {"long_name": "state component that stopped the run"})
+    ds = xr.Dataset(
+        data_vars,
+        coords={"run": ("run", list(names), {"long_name": "run name"}),
+                "time": ("time", times, {"units": "s", "long_name": "time",
+                                         "standard_name": "time"}),
+                "dof": ("dof", list(DOF_NAMES), {"long_name": "eta-frame degree of freedom "
+                                                 "(x, y, z NED; pitch theta, yaw psi); forces: "
+                                                 "body-frame surge, sway, heave, pitch, yaw"}),
+                "body": ("body", list(BODY_NAMES), {"long_name": "body-frame velocity "
+                                                    "component"})},
+        attrs={
+            "Conventions": "CF-1.8",
+            "title": "ptauv closed-loop simulation",
+            "source": f"ptauv {_version()}",
+            "ptauv_version": _version(),
+            "dt": cfg.dt, "t_final": cfg.t_final, "log_interval": cfg.log_interval,
+            "control_period": -1.0 if cfg.control_period is None else cfg.control_period,
+            "pitch_limit_deg": cfg.pitch_limit_deg,
+            "integrator": "classical RK4, fixed step",
+            "controller": type(scenarios[0].controller).kind,
+            "observer": type(scenarios[0].observer).kind,
+            "scenarios": json.dumps([s.to_dict() for s in scenarios]),
+        },
+    )
+    return ds
+
+
+def series(ds: xr.Dataset, var: str) -> np.ndarray:
+    """A single run's variable as a (time, 5) array whatever its component axis."""
+    da = ds[var]
+    comp = [d for d in da.dims if d not in ("time", "run")]
+    return da.transpose("time", *comp).values
+
+
+def _diverged(res: SimResult, cfg: SimConfig, i: int, quantity: str,
+              run_index: int | None) -> SimulationDiverged:
+    code = int(np.asarray(res.fail_code)[i])
+    t = float(np.asarray(res.fail_step)[i]) * cfg.dt
+    state = {"eta": np.asarray(res.final.eta[i]), "nu": np.asarray(res.final.nu[i])}
+    return SimulationDiverged(t, quantity, FAIL_LABELS[code], state, run_index)
+
+
+def simulate(scn: Scenario, cfg: SimConfig | None = None, *, raise_on_failure: bool = True,
+             name: str = "run") -> xr.Dataset:
+    """Simulate one scenario; returns an :class:`xarray.Dataset` (dims ``time``, ``dof``,
+    ``body``).
+
+    Raises :class:`SimulationDiverged` (time, quantity, last finite state) if the run went
+    non-finite or past the pitch limit, unless ``raise_on_failure=False``, in which case the
+    Dataset is returned with ``status`` set and values after the failure masked as NaN.
+    """
+    cfg = cfg or SimConfig()
+    res = jax.device_get(run(scn, cfg))
+    res = jax.tree_util.tree_map(lambda a: np.asarray(a)[None], res)
+    ds = to_dataset(res, cfg, [scn], [name])
+    if raise_on_failure and int(res.fail_code[0]) != FAIL_NONE:
+        raise _diverged(res, cfg, 0, str(ds["fail_quantity"].values[0]), None)
+    return ds.isel(run=0)
+
+
+def simulate_batch(scenarios: Sequence[Scenario] | Scenario, cfg: SimConfig | None = None,
+                   *, names: Sequence[str] | None = None) -> xr.Dataset:
+    """Simulate a batch under ``jax.vmap``; returns an :class:`xarray.Dataset` with a ``run`` dim.
+
+    ``scenarios`` is a list of identically-structured scenarios (or one scenario whose leaves
+    already carry a leading batch axis). Failing runs are flagged in ``status``/``fail_time``/
+    ``fail_quantity`` and masked after their failure; the other runs are unaffected.
+    """
+    cfg = cfg or SimConfig()
+    if isinstance(scenarios, Scenario):
+        batched = scenarios
+        items = unstack(batched, int(np.asarray(batched.eta0).shape[0]))
+    else:
+        items = list(scenarios)
+        batched = stack(items)
+    res = jax.tree_util.tree_map(np.asarray, jax.device_get(run_batch(batched, cfg)))
+    names = list(names) if names is not None else [f"run{i}" for i in range(len(items))]
+    return to_dataset(res, cfg, items, names)
+
+
+def to_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
+    """Write a result to NetCDF (netCDF4 engine); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    out = ds.copy()
+    if "fail_quantity" in out:
+        out["fail_quantity"] = out["fail_quantity"].astype(str)
+    out.to_netcdf(path, engine="netcdf4")
+    return path
+
+
+def load(path: str | Path) -> xr.Dataset:
+    """Read a result written by :func:`to_netcdf`."""
+    return xr.load_dataset(path, engine="netcdf4")
+
+
+def to_csv(ds: xr.Dataset, path: str | Path) -> Path:
+    """Write the time series of a result as CSV: one row per (run,) time, one column per
+    variable and component (``eta_e_x``, ``nu_u`` …)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    single = "run" not in ds.dims
+    runs = [None] if single else list(ds["run"].values)
+    rows = []
+    for r in runs:
+        sub = ds if r is None else ds.sel(run=r)
+        cols = {"time": sub["time"].values}
+        for name, var in sub.data_vars.items():
+            if "time" not in var.dims:
+                continue
+            comp = [d for d in var.dims if d != "time"]
+            if comp:
+                vals = var.transpose("time", comp[0]).values
+                for j, label in enumerate(sub[comp[0]].values):
+                    cols[f"{name}_{label}"] = vals[:, j]
+            else:
+                cols[name] = var.values
+        df = pd.DataFrame(cols)
+        if r is not None:
+            df.insert(0, "run", r)
+        rows.append(df)
+    pd.concat(rows).to_csv(path, index=False, float_format="%.12e")
+    return path
