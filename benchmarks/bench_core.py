@@ -66,9 +66,9 @@ def main() -> None:
 
     import jax
     import numpy as np
+    from ptauv._pytree import stack
 
     import ptauv
-    from ptauv._pytree import stack
     from ptauv.sim import run_raw
 
     print(f"# ptauv {ptauv.__version__}, jax {jax.__version__}, backend {jax.default_backend()}, "

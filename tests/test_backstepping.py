@@ -7,13 +7,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import integrate
 
-from ptauv import ParameterError, Scenario, SimConfig, simulate
-from ptauv.controllers import PTBackstepping
-from ptauv.integrate import integrate
-from ptauv.metrics import settling_time
-from ptauv.observers import PaperObserver
-from ptauv.pt import lemma2_residual
+from ptauv import PaperObserver, ParameterError, PTBackstepping, Scenario, SimConfig, simulate
+from ptauv.control.pt import lemma2_residual
+from ptauv.sim.metrics import settling_time
 
 GOLDEN = Path(__file__).parent / "data" / "golden"
 TAU_MAX = np.array([50.0, 100.0, 100.0, 50.0, 50.0])

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ptauv import metrics as M
+from ptauv.sim import metrics as M
 
 
 def test_settling_time_known_signal():

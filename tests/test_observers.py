@@ -8,13 +8,16 @@ import pytest
 from ptauv import (
     ActuatorParams,
     FaultSchedule,
+    LevantObserver,
+    NDObserver,
+    PaperObserver,
+    PTSlidingMode,
+    PTSMObserver,
     Scenario,
     SimConfig,
     SinusoidalDisturbance,
     simulate,
 )
-from ptauv.controllers import PTSlidingMode
-from ptauv.observers import LevantObserver, NDObserver, PaperObserver, PTSMObserver
 
 PAPER_CASE = dict(controller=PTSlidingMode())  # paper faults, disturbance, IC1 by default
 

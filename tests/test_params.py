@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ptauv import ActuatorParams, FaultSchedule, ParameterError, SimConfig, VehicleParams
-from ptauv.actuators import applied_input, lumped_disturbance, solve_fault_loop
+from ptauv.model.actuators import applied_input, lumped_disturbance, solve_fault_loop
 
 
 def test_defaults_and_provenance():

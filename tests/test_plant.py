@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ptauv import VehicleParams
-from ptauv import plant as P
+from ptauv.model import plant as P
 
 GOLDEN = Path(__file__).parent / "data" / "golden"
 rng = np.random.default_rng(1234)
@@ -129,7 +129,7 @@ def test_plant_against_golden():
 
 def _free_motion(veh, eta0, nu0, t_final, dt=1e-3):
     """Unforced plant integrated with ptauv's RK4 (no controller)."""
-    from ptauv.integrate import integrate
+    from helpers import integrate
 
     def f(t, x):
         eta, nu = x

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ptauv import ParameterError, pt
+from ptauv import ParameterError
+from ptauv.control import pt
 
 
 def test_sig_and_pair():

@@ -75,9 +75,9 @@ def test_base_file_and_kind_replacement(tmp_path):
     ("[actuator.fault]\nk = [0.2, 1.0, 0, 0, 0]\n", ["actuator.fault.k.1", "1.0", "less than 1"]),
     ("[actuator]\ntau_max = [50, 100, -1, 50, 50]\n", ["actuator.tau_max.2", "greater than 0"]),
     ("[actuator.fault]\nk = [0.2, 0.1]\n", ["actuator.fault.k", "at least 5"]),
-    ("[controller]\nT_s = 0\n", ["controller.smc.T_s", "greater than 0"]),
-    ("[controller]\np2 = 1.5\n", ["controller.smc.p2", "less than 1"]),
-    ("[controller]\naux = \"magic\"\n", ["controller.smc.aux", "magic", "paper"]),
+    ("[controller]\nT_s = 0\n", ["controller.T_s", "greater than 0"]),
+    ("[controller]\np2 = 1.5\n", ["controller.p2", "less than 1"]),
+    ("[controller]\naux = \"magic\"\n", ["controller.aux", "magic", "paper"]),
     ("[observer]\nkind = \"kalman\"\n", ["observer", "kalman"]),
     ("[simulation]\ndtt = 0.01\n", ["simulation.dtt", "unknown key"]),
     ("colour = \"red\"\n", ["colour", "unknown key"]),
@@ -114,6 +114,6 @@ def test_base_cycle(tmp_path):
 
 def test_T_c_rescales_split():
     sf = parse_scenario({"controller": {"T_c": 30.0}})
-    c = sf.controller.build()
+    c = sf.controller
     assert c.T_s == pytest.approx(20.0) and c.T_f == pytest.approx(10.0)
     assert sf.bound_s() == pytest.approx(30.0)

@@ -15,6 +15,7 @@ from ptauv import (
     ComputedTorquePD,
     FaultSchedule,
     Line,
+    NoObserver,
     Scenario,
     SimConfig,
     SimulationDiverged,
@@ -24,9 +25,12 @@ from ptauv import (
     simulate,
     simulate_batch,
 )
-from ptauv.results import load, to_csv, to_netcdf
+from ptauv.sim.results import load, to_csv, to_netcdf
 
 HEALTHY = ActuatorParams(fault=FaultSchedule.healthy())
+# these tests were written for the PD baseline without an observer (the default scenario is the
+# paper's Case 1 since 0.2.0)
+PD = {"controller": ComputedTorquePD(), "observer": NoObserver()}
 
 
 @pytest.mark.parametrize("ref", [Spiral(), Circle(yaw_tangent=True), Circle(radius=3.0, omega=0.3),
@@ -65,7 +69,8 @@ def test_rk4_fourth_order_convergence():
     veh = VehicleParams(X_uu=0.0, Y_vv=0.0, Z_ww=0.0, M_qq=0.0, N_rr=0.0)
     scn = Scenario(vehicle=veh, actuator=ActuatorParams(tau_max=(1e9,) * 5,
                                                         fault=FaultSchedule.healthy()),
-                   controller=ComputedTorquePD(kp=(9.0,) * 5, kd=(6.0,) * 5))
+                   controller=ComputedTorquePD(kp=(9.0,) * 5, kd=(6.0,) * 5),
+                   observer=NoObserver())
     T = 4.0
     final = {}
     for dt in (0.08, 0.04, 0.02, 0.0025):
@@ -79,7 +84,7 @@ def test_rk4_fourth_order_convergence():
 
 
 def test_pd_tracks_spiral_from_ic1_without_faults():
-    scn = Scenario(actuator=HEALTHY, eta0=PAPER_ETA0_IC1)
+    scn = Scenario(**PD, actuator=HEALTHY, eta0=PAPER_ETA0_IC1)
     ds = simulate(scn, SimConfig(t_final=40.0))
     err = np.abs(ds.eta_e.values)
     assert err[0, 0] == pytest.approx(0.5)
@@ -118,7 +123,7 @@ def _batch_scenarios(n=6):
         dist = SinusoidalDisturbance(amplitude=rng.uniform(-3, 3, 5))
         ctrl = ComputedTorquePD(kp=rng.uniform(2, 6, 5), kd=rng.uniform(2, 6, 5))
         out.append(Scenario(eta0=eta0, actuator=ActuatorParams(fault=fault), disturbance=dist,
-                            controller=ctrl))
+                            controller=ctrl, observer=NoObserver()))
     return out
 
 
@@ -136,18 +141,18 @@ def test_batch_equals_single_runs():
 
 
 def test_jit_equals_eager():
-    from ptauv.sim import _run
+    from ptauv.sim.loop import _run
 
     scn, cfg = _batch_scenarios(1)[0], SimConfig(t_final=0.02, log_interval=0.01)
     with jax.disable_jit():
         eager = _run(scn, cfg)
     jitted = jax.jit(_run, static_argnums=1)(scn, cfg)
-    np.testing.assert_allclose(eager["logs"]["eta"], jitted["logs"]["eta"], atol=1e-12)
+    np.testing.assert_allclose(eager.logs["eta"], jitted.logs["eta"], atol=1e-12)
 
 
 def test_pitch_limit_stops_with_time_and_quantity():
     # a reference that asks for 89° of pitch: the controller drives θ through the 85° limit
-    scn = Scenario(eta0=(0, 0, 0, 0.3, 0), actuator=HEALTHY,
+    scn = Scenario(**PD, eta0=(0, 0, 0, 0.3, 0), actuator=HEALTHY,
                    reference=Line(start=(0, 0, 0, math.radians(89), 0), velocity=(0,) * 5))
     with pytest.raises(SimulationDiverged, match=r"t = .* s: pitch limit in eta\[3\]") as info:
         simulate(scn, SimConfig(t_final=20.0))
@@ -158,7 +163,7 @@ def test_pitch_limit_stops_with_time_and_quantity():
 
 def _diverging():
     # an absurd surge disturbance (1e300 N): the quadratic damping overflows to inf
-    return Scenario(disturbance=SinusoidalDisturbance(amplitude=(1e300, 0, 0, 0, 0),
+    return Scenario(**PD, disturbance=SinusoidalDisturbance(amplitude=(1e300, 0, 0, 0, 0),
                                                       omega=(1.0,) * 5,
                                                       phase=(math.pi / 2, 0, 0, 0, 0)))
 
@@ -176,7 +181,7 @@ def test_nonfinite_state_stops_with_time_and_quantity():
 
 def test_batch_flags_failures_and_returns_the_rest():
     cfg = SimConfig(dt=0.01, t_final=5.0)
-    good = Scenario(disturbance=SinusoidalDisturbance(amplitude=(1.0, 0, 0, 0, 0),
+    good = Scenario(**PD, disturbance=SinusoidalDisturbance(amplitude=(1.0, 0, 0, 0, 0),
                                                       omega=(1.0,) * 5,
                                                       phase=(math.pi / 2, 0, 0, 0, 0)))
     ds = simulate_batch([good, _diverging(), good], cfg, names=["a", "bad", "c"])
@@ -195,14 +200,14 @@ def test_batch_rejects_mixed_structures():
 
 def test_sampled_controller_holds_command():
     cfg = SimConfig(t_final=2.0, log_interval=0.001, control_period=0.02)
-    ds = simulate(Scenario(), cfg)
+    ds = simulate(Scenario(**PD), cfg)
     tau = ds.tau_c.values
     held = tau[:-1].reshape(-1, 20, 5)
     # constant within each period (to rounding: the log re-evaluates the command separately)
     np.testing.assert_allclose(held, np.broadcast_to(held[:, :1, :], held.shape), rtol=1e-13,
                                atol=1e-13)
     assert np.any(np.diff(held[:, 0, 0]) != 0)  # and updated between periods
-    cont = simulate(Scenario(), SimConfig(t_final=2.0))
+    cont = simulate(Scenario(**PD), SimConfig(t_final=2.0))
     np.testing.assert_allclose(ds.eta.values[-1], cont.eta.values[-1], atol=0.05)
 
 

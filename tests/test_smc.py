@@ -11,16 +11,17 @@ from ptauv import (
     PAPER_ETA0_IC2,
     ActuatorParams,
     FaultSchedule,
+    NoObserver,
+    PaperObserver,
+    PTSlidingMode,
     Scenario,
     SimConfig,
     SinusoidalDisturbance,
     simulate,
 )
-from ptauv.controllers import PTSlidingMode
-from ptauv.metrics import settling_time
-from ptauv.observers import NoObserver, PaperObserver
-from ptauv.plant import J_inv_mul, trig
-from ptauv.pt import phi, sig
+from ptauv.control.pt import phi, sig
+from ptauv.model.plant import J_inv_mul, trig
+from ptauv.sim.metrics import settling_time
 
 GOLDEN = Path(__file__).parent / "data" / "golden"
 TAU_MAX = np.array([50.0, 100.0, 100.0, 50.0, 50.0])

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ptauv.reproduce import run_spec
+from ptauv.run import run_spec
 from ptauv.sweep import SweepError, load_sweep, run_one, run_sweep, sweep_from_dict
 
 SMALL = """
@@ -78,7 +78,7 @@ def test_sweep_rows_equal_single_runs(small_inprocess):
     sw, _, table = small_inprocess
     for rid in ["c00-s000000", "c00-s000005", "c01-s000003"]:
         cell, sample = sw.parse_id(rid)
-        r = run_spec(sw.scenario_file(cell, sample))
+        r = run_spec(sw.scenario(cell, sample))
         row = table.set_index("run_id").loc[rid]
         m = r.metrics
         assert row["settling_overall_s"] == pytest.approx(m["settling_time_overall_s"], abs=1e-12)

@@ -1,4 +1,8 @@
-"""ptauv command-line interface (typer)."""
+"""ptauv command-line interface (typer).
+
+The command (not the library) switches on JAX's persistent compilation cache, so a second
+invocation does not compile the closed loop again.
+"""
 
 from __future__ import annotations
 
@@ -17,6 +21,14 @@ err_console = Console(stderr=True)
 OutOpt = Annotated[Path, typer.Option("--out", "-o", help="output directory")]
 TFinalOpt = Annotated[float | None, typer.Option(
     "--t-final", help="override the horizon [s] (e.g. a short smoke run)", min=0.001)]
+
+
+@app.callback()
+def _main() -> None:
+    """Predefined-time fault-tolerant AUV trajectory tracking (ptauv)."""
+    from ._config import enable_compilation_cache
+
+    enable_compilation_cache()
 
 
 def _fail(msg: str) -> None:
@@ -43,15 +55,15 @@ def scenarios() -> None:
 
     for name in preset_names():
         sf = load_scenario(name)
-        aux = getattr(sf.controller, "aux", None)
         console.print(f"[bold]{name}[/]  controller={sf.controller.kind} "
-                      f"observer={sf.observer.kind}" + (f" aux={aux}" if aux else ""))
+                      f"observer={sf.observer.kind} aux={sf.controller.aux}")
         console.print(f"    {sf.description}", highlight=False)
 
 
 @app.command()
 def show(scenario: Annotated[str, typer.Argument(help="preset name or TOML file")]) -> None:
-    """Print the fully resolved configuration of a scenario (TOML, every key)."""
+    """Print the fully resolved scenario that would run (TOML, every key, validated as
+    ``run`` validates it)."""
     from .scenario import ScenarioError, load_scenario
 
     try:
@@ -65,9 +77,9 @@ def show(scenario: Annotated[str, typer.Argument(help="preset name or TOML file"
 def run(scenario: Annotated[str, typer.Argument(help="preset name or TOML scenario file")],
         out: OutOpt = Path("out/run"), t_final: TFinalOpt = None) -> None:
     """Simulate one scenario: DIR/results/NAME.nc + .csv, DIR/metrics.json, DIR/figures/."""
-    from .reproduce import run_and_write
+    from .run import run_and_write
     from .scenario import ScenarioError, load_scenario
-    from .sim import SimulationDiverged
+    from .sim.results import SimulationDiverged
 
     try:
         sf = load_scenario(scenario)
@@ -77,8 +89,9 @@ def run(scenario: Annotated[str, typer.Argument(help="preset name or TOML scenar
         _fail(str(exc))
     m = r.metrics
     peaks = ", ".join(f"{x:.3g}" for x in m["max_abs_tau_commanded"])
+    bound = "no bound" if m["bound_s"] is None else f"bound {m['bound_s']:g} s"
     console.print(f"{r.name}: overall settling {m['settling_time_overall_s']} s "
-                  f"(bound {m['bound_s']:g} s), max|τ_c| per DOF [{peaks}]")
+                  f"({bound}), max|τ_c| per DOF [{peaks}]")
     console.print(f"wrote {out}/metrics.json, {out}/results/, {out}/figures/")
 
 
@@ -88,20 +101,24 @@ def reproduce(case: Annotated[str, typer.Argument(help="case1, case2 or all")],
               progress: Annotated[bool, typer.Option(help="show a progress bar")] = True
               ) -> None:
     """Reproduce a case of the paper: figures, results, metrics.json and report.md."""
-    from .reproduce import reproduce_all, reproduce_case1, reproduce_case2
+    from .reproduce import CASES
+    from .reproduce import reproduce as run_case
 
-    cases = {"case1": reproduce_case1, "case2": reproduce_case2, "all": reproduce_all}
-    if case not in cases:
-        _fail(f"unknown case '{case}': choose one of {', '.join(cases)}")
-    doc = cases[case](out, t_final=t_final, progress=progress, log=console.print)
+    if case not in CASES:
+        _fail(f"unknown case '{case}': choose one of {', '.join(CASES)}")
+    doc = run_case(case, out, t_final=t_final, progress=progress, log=console.print)
     runs = ([m for d in doc["cases"].values() for m in d["runs"]] if case == "all"
             else doc["runs"])
     table = Table("run", "observer", "aux", "bound [s]", "settled [s]", "within bound",
                   "max|τ_c| sway [N]")
+    table.columns[0].no_wrap = True
     for m in runs:
         st = m["settling_time_overall_s"]
-        table.add_row(m["name"], m["observer"], m["aux"], f"{m['bound_s']:.3g}",
-                      "never" if st is None else f"{st:.3g}", str(m["settled_within_bound"]),
+        b = m["bound_s"]
+        table.add_row(m["name"], m["observer"], m["aux"],
+                      "no bound" if b is None else f"{b:.3g}",
+                      "never" if st is None else f"{st:.3g}",
+                      "no bound" if b is None else str(m["settled_within_bound"]),
                       f"{m['max_abs_tau_commanded'][1]:.0f}")
     console.print(table)
     console.print(f"report: {out}/report.md")
@@ -129,8 +146,10 @@ def sweep_cmd(
         sw = load_sweep(sweep_file)
         if only:
             r = run_one(sw, only, out)
+            b = r.metrics["bound_s"]
             console.print(f"{only}: overall settling {r.metrics['settling_time_overall_s']} s "
-                          f"(bound {r.metrics['bound_s']:g} s); wrote {out}/only/{only}/")
+                          f"({'no bound' if b is None else f'bound {b:g} s'}); wrote "
+                          f"{out}/only/{only}/")
             return
         console.print(f"sweep {sw.spec.name}: {sw.n_runs} runs in {len(sw.chunks())} chunks "
                       f"({len(sw.cells)} grid cell(s))")
@@ -141,23 +160,10 @@ def sweep_cmd(
     except KeyboardInterrupt:
         raise typer.Exit(code=130) from None
     if table is not None:
-        console.print(f"{table['within_bound'].mean():.3f} of {len(table)} runs settled within "
-                      f"the bound; summary: {out}/summary.md")
-
-
-@app.command()
-def demo(out: OutOpt = Path("out/demo"),
-         t_final: Annotated[float, typer.Option(help="horizon [s]")] = 60.0) -> None:
-    """Computed-torque PD on the paper's spiral from initial state 1 (no faults): NetCDF + CSV."""
-    from . import ActuatorParams, FaultSchedule, Scenario, SimConfig, simulate
-    from .results import to_csv, to_netcdf
-
-    scn = Scenario(actuator=ActuatorParams(fault=FaultSchedule.healthy()))
-    ds = simulate(scn, SimConfig(t_final=t_final), name="pd_demo")
-    to_netcdf(ds, out / "pd_demo.nc")
-    to_csv(ds, out / "pd_demo.csv")
-    err = abs(ds.eta_e.isel(time=-1)).values
-    console.print(f"final |η_e| = {err}  ->  {out}/pd_demo.nc, .csv")
+        bounded = table[table["bound_s"].notna()]
+        frac = (f"{bounded['within_bound'].astype(float).mean():.3f} of {len(bounded)} runs "
+                "settled within their bound" if len(bounded) else "no bound")
+        console.print(f"{frac}; summary: {out}/summary.md")
 
 
 def main() -> None:  # pragma: no cover

@@ -117,8 +117,9 @@ def block_model(cls: type, only: tuple[str, ...] | None = None) -> type[BaseMode
             fields[name] = _param_type(spec)
         elif isinstance(spec, Option):
             fields[name] = _option_type(spec)
-        elif name not in REGISTRY_TABLES:  # a nested block
-            fields[name] = (block_model(spec), None)
+        elif name not in REGISTRY_TABLES:  # a nested block: its own table, its defaults
+            sub = block_model(spec)
+            fields[name] = (sub, Field(default_factory=sub))
     for name, spec in getattr(cls, "file_inputs", {}).items():
         fields[name] = _param_type(dataclasses.replace(spec, name=name))
     return create_model(f"{cls.__name__}Table", __base__=_Strict, **fields)  # type: ignore
@@ -152,12 +153,17 @@ def _pydantic_lines(exc: ValidationError, prefix: tuple[str, ...], cls: type | N
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
         extra = ""
+        spec = None
         spec_cls = cls
-        for part in loc[:-1]:  # descend into nested blocks
-            nested = dict(fields_of(spec_cls)).get(part) if spec_cls is not None else None
-            spec_cls = nested if isinstance(nested, type) else None
-        field = next((p for p in reversed(loc) if isinstance(p, str)), None)
-        spec = _specs(spec_cls).get(field) if spec_cls is not None and field else None
+        for part in loc:  # descend into nested blocks down to the field
+            if spec_cls is None or not isinstance(part, str):
+                break
+            nested = dict(fields_of(spec_cls)).get(part)
+            if isinstance(nested, type):
+                spec_cls = nested
+            else:
+                spec = _specs(spec_cls).get(part)
+                break
         if isinstance(spec, Param) and err["type"] in ("greater_than", "greater_than_equal",
                                                        "less_than", "less_than_equal"):
             extra = f" (allowed {spec.allowed()}" + (f"; {spec.why}" if spec.why else "") + ")"
@@ -312,7 +318,8 @@ def validate(data: Mapping[str, Any], source: str = "<dict>",
                        controller=built["controller"], observer=built["observer"],
                        eta0=values["eta0"], nu0=values["nu0"])
     except ParameterError as exc:
-        raise ScenarioError(f"invalid scenario {source}:\n" + _param_line(exc, "initial."))
+        raise ScenarioError(f"invalid scenario {source}:\n"
+                            + _param_line(exc, "initial.")) from None
     return ScenarioSpec(name=name, description=description, scenario=scn,
                         config=built["simulation"], metrics=built["metrics"], source=source,
                         plugins=tuple(plugins))

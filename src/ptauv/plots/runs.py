@@ -1,4 +1,8 @@
-"""Matplotlib figures of runs (PNG and SVG). Headless (Agg backend)."""
+"""Matplotlib figures of runs (PNG and/or SVG).
+
+Figures are built with :class:`matplotlib.figure.Figure` directly, never through pyplot: no
+backend is selected and no global state changes, so this works headless and inside notebooks.
+"""
 
 from __future__ import annotations
 
@@ -6,11 +10,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from ..sim.results import series
 
 POS_LABELS = ("$x_e$ [m]", "$y_e$ [m]", "$z_e$ [m]")
 ATT_LABELS = (r"$\theta_e$ [rad]", r"$\psi_e$ [rad]")
@@ -18,14 +21,25 @@ DOF_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
 STYLES = ("-", "--", ":", "-.")
 
 
-def _save(fig: Any, path: Path) -> list[Path]:
+FORMATS: tuple[str, ...] = ("png", "svg")
+"""Formats written by default."""
+
+
+def new_figure(**kw: Any) -> Figure:
+    """A figure not attached to pyplot (garbage-collected when dropped)."""
+    return Figure(**kw)
+
+
+def save(fig: Figure, path: Path, formats: Sequence[str] = FORMATS, dpi: int = 130
+         ) -> list[Path]:
+    """Write ``fig`` as ``path`` with each suffix in ``formats``; returns the paths (PNG first
+    when written)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     out = []
-    for ext in (".png", ".svg"):
-        p = path.with_suffix(ext)
-        fig.savefig(p, dpi=130, bbox_inches="tight")
+    for ext in formats:
+        p = path.with_suffix("." + ext)
+        fig.savefig(p, dpi=dpi, bbox_inches="tight")
         out.append(p)
-    plt.close(fig)
     return out
 
 
@@ -38,14 +52,15 @@ def _vlines(ax: Any, marks: Sequence[tuple[float, str]]) -> None:
 
 
 def plot_errors(runs: Sequence[tuple[str, Any]], path: Path, title: str,
-                marks: Sequence[tuple[float, str]] = (), t_max: float | None = None
-                ) -> list[Path]:
+                marks: Sequence[tuple[float, str]] = (), t_max: float | None = None,
+                formats: Sequence[str] = FORMATS) -> list[Path]:
     """Position (x, y, z) and attitude (θ, ψ) tracking errors of one or more runs, overlaid
     (one line style per run), with vertical lines at ``marks`` (e.g. T_c)."""
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    fig = new_figure(figsize=(8, 6.5))
+    a1, a2 = fig.subplots(2, 1, sharex=True)
     for k, (label, ds) in enumerate(runs):
         t = ds["time"].values
-        e = ds["eta_e"].transpose("time", "dof").values
+        e = series(ds, "eta_e")
         ls = STYLES[k % len(STYLES)]
         suffix = f" ({label})" if len(runs) > 1 else ""
         for j in range(3):
@@ -63,17 +78,18 @@ def plot_errors(runs: Sequence[tuple[str, Any]], path: Path, title: str,
     if t_max is not None:
         a2.set_xlim(0, t_max)
     fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save(fig, path, formats)
 
 
 def plot_control(ds: Any, tau_max: Sequence[float], path: Path, title: str,
-                 t_max: float | None = None) -> list[Path]:
+                 t_max: float | None = None, formats: Sequence[str] = FORMATS) -> list[Path]:
     """Commanded τ_c (dashed) and applied sat(τ_c) (solid): forces and moments, with ±τ_max."""
     t = ds["time"].values
-    tc = ds["tau_c"].transpose("time", "dof").values
-    ts = ds["tau_sat"].transpose("time", "dof").values
+    tc = series(ds, "tau_c")
+    ts = series(ds, "tau_sat")
     names = ("$X$", "$Y$", "$Z$", "$M$", "$N$")
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    fig = new_figure(figsize=(8, 6.5))
+    a1, a2 = fig.subplots(2, 1, sharex=True)
     for j in range(5):
         ax = a1 if j < 3 else a2
         ax.plot(t, tc[:, j], "--", color=DOF_COLORS[j], lw=1.0, label=f"{names[j]} commanded")
@@ -96,21 +112,22 @@ def plot_control(ds: Any, tau_max: Sequence[float], path: Path, title: str,
     if t_max is not None:
         a2.set_xlim(0, t_max)
     fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save(fig, path, formats)
 
 
 def plot_observer(runs: Sequence[tuple[str, Any]], path: Path, title: str,
-                  marks: Sequence[tuple[float, str]] = (), t_max: float | None = None
-                  ) -> list[Path]:
+                  marks: Sequence[tuple[float, str]] = (), t_max: float | None = None,
+                  formats: Sequence[str] = FORMATS) -> list[Path]:
     """The observer's F_r against the true lumped disturbance f_l, one panel per DOF."""
-    fig, axes = plt.subplots(5, 1, figsize=(8, 9), sharex=True)
+    fig = new_figure(figsize=(8, 9))
+    axes = fig.subplots(5, 1, sharex=True)
     names = ("X [N]", "Y [N]", "Z [N]", "M [N·m]", "N [N·m]")
     t0 = runs[0][1]["time"].values
-    f_l = runs[0][1]["f_l"].transpose("time", "dof").values
+    f_l = series(runs[0][1], "f_l")
     for j, ax in enumerate(axes):
         ax.plot(t0, f_l[:, j], color="k", lw=2.0, alpha=0.5, label="true $f_l$")
         for k, (label, ds) in enumerate(runs):
-            F = ds["F_r"].transpose("time", "dof").values
+            F = series(ds, "F_r")
             ax.plot(ds["time"].values, F[:, j], STYLES[k % len(STYLES)], lw=1.0,
                     label=f"$F_r$ {label}")
         _vlines(ax, marks)
@@ -121,4 +138,4 @@ def plot_observer(runs: Sequence[tuple[str, Any]], path: Path, title: str,
     if t_max is not None:
         axes[-1].set_xlim(0, t_max)
     fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save(fig, path, formats)

@@ -1,0 +1,146 @@
+"""The run service: simulate a validated scenario, score it, and write its outputs.
+
+Used by ``ptauv run``, by the paper reproductions (:mod:`ptauv.reproduce`) and by
+``ptauv sweep --only``: one place that turns a :class:`~ptauv.scenario.ScenarioSpec` into a
+Dataset, a metrics entry, result files and figures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .scenario import ScenarioSpec
+from .sim.loop import Scenario, SimConfig
+from .sim.metrics import run_metrics
+from .sim.results import series, simulate, to_csv, to_netcdf
+
+
+@dataclasses.dataclass
+class RunResult:
+    """One finished run: its scenario file, runtime objects, Dataset and metrics."""
+
+    spec: ScenarioSpec
+    scenario: Scenario
+    config: SimConfig
+    ds: Any
+    metrics: dict[str, Any]
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+
+def override_horizon(cfg: SimConfig, t_final: float | None) -> SimConfig:
+    """``cfg`` with another horizon (``--t-final``); the log interval falls back to dt when it
+    does not divide the new horizon."""
+    if t_final is None:
+        return cfg
+    log = cfg.log_interval
+    if round(t_final / log) * log != t_final:
+        log = cfg.dt
+    return dataclasses.replace(cfg, t_final=t_final, log_interval=log)
+
+
+def metrics_entry(spec: ScenarioSpec, scn: Scenario, cfg: SimConfig, ds: Any) -> dict[str, Any]:
+    """The metrics.json entry of one run: SPEC section 9 metrics, identification, and the
+    controller's own metrics (:meth:`~ptauv.control.base.Controller.extra_metrics`)."""
+    ctrl, obs = scn.controller, scn.observer
+    bound = ctrl.bound()
+    t_c0 = obs.error_window_start()
+    m = run_metrics(ds, bound, np.asarray(scn.actuator.tau_max), spec.metrics.tol,
+                    observer_t0=t_c0)
+    entry: dict[str, Any] = {
+        "name": spec.name,
+        "description": spec.description,
+        "controller": ctrl.kind,
+        "observer": obs.label,
+        "observer_is_oracle": bool(obs.oracle),
+        "aux": ctrl.aux,
+        "initial_state": np.asarray(scn.eta0).tolist(),
+        "T_c": bound,
+        "observer_T_c0": t_c0,
+        "dt": cfg.dt,
+        "t_final": cfg.t_final,
+        "log_interval": cfg.log_interval,
+        **m,
+    }
+    logs = {v: series(ds, v) for v in ds.data_vars if ds[v].ndim == 2}
+    entry.update(ctrl.extra_metrics(ds["time"].values, logs))
+    return entry
+
+
+def run_spec(spec: ScenarioSpec, t_final: float | None = None) -> RunResult:
+    """Simulate one validated scenario and compute its metrics."""
+    scn, cfg = spec.build()
+    cfg = override_horizon(cfg, t_final)
+    ds = simulate(scn, cfg, name=spec.name)
+    ds.attrs["scenario_name"] = spec.name
+    ds.attrs["scenario_toml"] = spec.to_toml()
+    return RunResult(spec, scn, cfg, ds, metrics_entry(spec, scn, cfg, ds))
+
+
+def write_results(results: Sequence[RunResult], out: Path) -> None:
+    """DIR/results/NAME.nc and NAME.csv for each run."""
+    for r in results:
+        to_netcdf(r.ds, out / "results" / f"{r.name}.nc")
+        to_csv(r.ds, out / "results" / f"{r.name}.csv")
+
+
+def write_metrics(case: str, results: Sequence[RunResult], out: Path,
+                  extra: dict[str, Any] | None = None) -> Path:
+    """DIR/metrics.json: every run's metrics entry (strict JSON: no NaN)."""
+    doc = {"case": case, "ptauv_version": __version__, "runs": [r.metrics for r in results]}
+    if extra:
+        doc.update(extra)
+    path = out / "metrics.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=2, allow_nan=False))
+    return path
+
+
+def progress(items: Sequence[Any], label: str, show: bool) -> Iterator[Any]:
+    """Iterate ``items`` with a rich progress bar (when ``show``)."""
+    if not show:
+        yield from items
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    with Progress("[progress.description]{task.description}", BarColumn(),
+                  MofNCompleteColumn(), TimeElapsedColumn(), transient=False) as prog:
+        task = prog.add_task(label, total=len(items))
+        for it in items:
+            prog.update(task, description=f"{label}: {it}")
+            yield it
+            prog.advance(task)
+
+
+def plot_horizon(r: RunResult) -> float:
+    """The time span shown in a run's figures: twice the bound, or the whole horizon."""
+    b = r.metrics["bound_s"]
+    return min(r.config.t_final, 2 * b) if b is not None and math.isfinite(b) else \
+        r.config.t_final
+
+
+def run_and_write(spec: ScenarioSpec, out: Path, t_final: float | None = None) -> RunResult:
+    """``ptauv run``: results, metrics.json and two figures for one scenario."""
+    from .plots.runs import plot_control, plot_errors
+
+    r = run_spec(spec, t_final)
+    write_results([r], out)
+    write_metrics("custom", [r], out)
+    tmax = plot_horizon(r)
+    b = r.metrics["bound_s"]
+    marks = [(b, "bound")] if b is not None else []
+    title = r.spec.description or r.name
+    plot_errors([(r.name, r.ds)], out / "figures" / f"{r.name}_errors", title, marks, tmax)
+    plot_control(r.ds, np.asarray(r.scenario.actuator.tau_max), out / "figures" /
+                 f"{r.name}_control", title, tmax)
+    return r

@@ -1,0 +1,196 @@
+"""Running a sweep: chunks in-process, on a Dask LocalCluster or on a running scheduler, with a
+progress bar, resumable; and re-running one run alone (``--only``)."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from .sampling import Sweep, sweep_from_dict
+from .storage import atomic_write, done_chunks, prepare_out, read_table, write_chunk
+
+
+def _payload(sweep: Sweep) -> dict[str, Any]:
+    """What a worker needs to rebuild the sweep: the file as validated, its base directory and
+    its plugins (plain data: workers re-validate and load the plugins themselves)."""
+    return {"spec": sweep.spec.model_dump(), "source": sweep.source, "plugins": sweep.plugins,
+            "base": sweep.base.to_dict()}
+
+
+def _chunk_task(payload: dict[str, Any], cell: int, start: int, stop: int,
+                keep: list[str]) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """Dask entry point: rebuild the sweep from plain data in the worker process (loading its
+    plugins first, so third-party blocks are registered there too)."""
+    import ptauv  # noqa: F401  (x64 in the worker)
+
+    from .. import registry
+    from ..scenario import validate
+    from .sampling import Cell
+    from .spec import SweepFile, grid_cells
+    from .worker import run_chunk
+
+    plugins = tuple(payload["plugins"])
+    registry.load_plugins(plugins)
+    spec = SweepFile.model_validate(payload["spec"])
+    base = validate(payload["base"], "sweep base", plugins)
+    cells = tuple(Cell(v, c) for v, c in grid_cells(spec, base))
+    return run_chunk(Sweep(spec, base, cells, payload["source"], plugins), cell, start, stop,
+                     keep)
+
+
+def _executor(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        return Client(scheduler), None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=40)
+    return Client(cluster), cluster
+
+
+def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
+              scheduler: str | None = None, resume: bool = False, progress: bool = True,
+              max_chunks: int | None = None, log: Callable[[str], None] = print
+              ) -> pd.DataFrame | None:
+    """Run (or resume) a sweep into ``out``; returns the final table, or None if stopped early.
+
+    ``workers=0`` runs the chunks in this process; ``workers=N`` starts a LocalCluster of N
+    processes (default: one per core); ``scheduler`` connects to a running Dask scheduler.
+    ``max_chunks`` stops after that many new chunks (used to test interruption).
+    """
+    from .worker import run_chunk
+
+    out = Path(out)
+    prepare_out(sweep, out, resume)
+    chunks = sweep.chunks()
+    done = set(done_chunks(sweep, out))
+    todo = [c for c in chunks if c not in done]
+    if len(todo) < len(chunks):
+        log(f"resuming: {len(chunks) - len(todo)} of {len(chunks)} chunks already done")
+    if max_chunks is not None:
+        todo = todo[:max_chunks]
+    keep = list(sweep.spec.trajectories)
+
+    def save(cell: int, start: int, df: pd.DataFrame, kept: dict[str, Any]) -> None:
+        from ..sim.results import to_netcdf
+
+        for rid, ds in kept.items():
+            atomic_write(out / "trajectories" / f"{rid}.nc", lambda p, ds=ds: to_netcdf(ds, p))
+        write_chunk(out, cell, start, df)
+
+    bar = _Bar(len(todo), sum(c[2] - c[1] for c in todo), progress)
+    try:
+        if workers == 0 and not scheduler:
+            for cell, start, stop in todo:
+                df, kept = run_chunk(sweep, cell, start, stop, keep)
+                save(cell, start, df, kept)
+                bar.advance(stop - start)
+        else:
+            from dask.distributed import as_completed
+
+            client, cluster = _executor(workers, scheduler)
+            try:
+                payload = client.scatter(_payload(sweep), broadcast=True)
+                futs = {client.submit(_chunk_task, payload, c, s, e, keep, pure=False): (c, s, e)
+                        for c, s, e in todo}
+                for fut in as_completed(futs):
+                    cell, start, stop = futs[fut]
+                    df, kept = fut.result()
+                    save(cell, start, df, kept)
+                    bar.advance(stop - start)
+            finally:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+    except KeyboardInterrupt:
+        bar.close()
+        log(f"interrupted: {len(done_chunks(sweep, out))} of {len(chunks)} chunks are saved in "
+            f"{out}; rerun with --resume to complete the sweep")
+        raise
+    bar.close()
+    if len(done_chunks(sweep, out)) < len(chunks):
+        return None
+    return finalize(sweep, out, log)
+
+
+def sweep(path: str | Path, out: str | Path, **kwargs: Any) -> pd.DataFrame | None:
+    """Load the sweep file at ``path`` and run it into ``out`` (see :func:`run_sweep`)."""
+    from .sampling import load_sweep
+
+    return run_sweep(load_sweep(path), out, **kwargs)
+
+
+def finalize(sweep: Sweep, out: Path, log: Callable[[str], None] = print) -> pd.DataFrame:
+    """Concatenate the chunks in order into runs.parquet (+ CSV) and write the summary."""
+    table = read_table(sweep, out)
+    atomic_write(out / "runs.parquet", lambda p: table.to_parquet(p, index=False))
+    atomic_write(out / "runs.csv", lambda p: table.to_csv(p, index=False))
+    from .report import write_summary
+
+    write_summary(sweep, table, out)
+    log(f"wrote {out / 'runs.parquet'} ({len(table)} runs) and {out / 'summary.md'}")
+    return table
+
+
+def run_one(sweep: Sweep, run_id: str, out: str | Path) -> Any:
+    """Re-run one run of a sweep alone (``--only ID``): its expanded scenario file, results,
+    metrics and figures under ``out/only/ID``."""
+    from ..run import run_and_write
+
+    cell, sample = sweep.parse_id(run_id)
+    spec = sweep.scenario(cell, sample)
+    target = Path(out) / "only" / run_id
+    target.mkdir(parents=True, exist_ok=True)
+    (target / f"{run_id}.toml").write_text(spec.to_toml())
+    return run_and_write(spec, target)
+
+
+class _Bar:
+    """A rich progress bar of chunks with runs/s and time left (no-op when disabled)."""
+
+    def __init__(self, n_chunks: int, n_runs: int, show: bool) -> None:
+        self.prog = None
+        if show and n_chunks:
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self.prog = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
+                                 TextColumn("runs · {task.fields[chunks]} chunks ·"),
+                                 TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
+                                 TextColumn("left"), TimeRemainingColumn())
+            self.prog.start()
+            self.n_chunks = n_chunks
+            self.chunks_done = 0
+            self.task = self.prog.add_task("sweep", total=n_runs, rate="",
+                                           chunks=f"0/{n_chunks}")
+            self._t0 = time.perf_counter()
+            self._done = 0
+
+    def advance(self, runs: int) -> None:
+        if self.prog is None:
+            return
+        self._done += runs
+        self.chunks_done += 1
+        rate = self._done / max(time.perf_counter() - self._t0, 1e-9)
+        self.prog.update(self.task, advance=runs, rate=f"{rate:.1f} runs/s",
+                         chunks=f"{self.chunks_done}/{self.n_chunks}")
+
+    def close(self) -> None:
+        if self.prog is not None:
+            self.prog.stop()
+            self.prog = None
+
+
+__all__ = ["run_sweep", "sweep", "finalize", "run_one", "sweep_from_dict"]

@@ -1,0 +1,102 @@
+"""The sweep summary: DIR/summary.md (and its figures) from the per-run table."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..blocks import DOF_NAMES
+from ..plots.sweep import dependence, ratio_histogram, saturation
+
+
+def _cell_label(row: pd.Series, grid_cols: list[str]) -> str:
+    return ", ".join(f"{c[5:]}={row[c]}" for c in grid_cols) or "base"
+
+
+def _within(sub: pd.DataFrame) -> str:
+    """Fraction of runs within their bound, or "no bound" when the controller has none."""
+    if sub["bound_s"].isna().all():
+        return "no bound"
+    return f"{sub['within_bound'].astype(float).mean():.3f}"
+
+
+def write_summary(sweep: Any, table: pd.DataFrame, out: Path) -> Path:
+    """DIR/summary.md with figures under DIR/figures/."""
+    out = Path(out)
+    grid_cols = [c for c in table.columns if c.startswith("grid_")]
+    figs = {
+        "ratio": ratio_histogram(table, out / "figures" / "settling_ratio_hist"),
+        "dependence": dependence(table, out / "figures" / "fraction_vs_parameters", grid_cols),
+        "saturation": saturation(table, out / "figures" / "saturation"),
+    }
+    ok = table["status"] == 0
+    L = [f"# Sweep `{sweep.spec.name}`\n"]
+    if sweep.spec.description:
+        L.append(sweep.spec.description + "\n")
+    L.append(f"{len(table)} runs ({len(sweep.cells)} grid cell(s) × {sweep.spec.runs} samples, "
+             f"seed {sweep.spec.seed}) of base `{sweep.spec.base}`; horizon "
+             f"{sweep.base.config.t_final:g} s, dt {sweep.base.config.dt} s, "
+             f"metrics on a {sweep.spec.log_interval} s grid (settling-time resolution). "
+             f"Diverged or stopped runs: {int((~ok).sum())}.\n")
+    L.append("## Fraction of runs within the predefined bound\n")
+    L.append("| cell | runs | within bound (overall) | " +
+             " | ".join(f"within ({d})" for d in DOF_NAMES) +
+             " | median ratio | max ratio | never settled | diverged |")
+    L.append("|---|" + "---|" * 11)
+    groups = table.groupby("cell")
+    for cell, sub in groups:
+        label = _cell_label(sub.iloc[0], grid_cols)
+        per = []
+        for d in DOF_NAMES:
+            r = sub[f"ratio_{d}"].to_numpy(dtype=float)
+            per.append(f"{np.mean(np.isfinite(r) & (r <= 1.0)):.3f}")
+        r = sub["ratio_overall"].to_numpy(dtype=float)
+        fin = r[np.isfinite(r)]
+        L.append(f"| {cell}: {label} | {len(sub)} | {_within(sub)} | "
+                 + " | ".join(per) +
+                 f" | {np.median(fin) if fin.size else float('nan'):.3f} | "
+                 f"{fin.max() if fin.size else float('nan'):.3f} | "
+                 f"{int(np.sum(~np.isfinite(r)))} | {int((sub['status'] != 0).sum())} |")
+    bounded = table[table["bound_s"].notna()]
+    if len(bounded) == len(table):
+        L.append(f"\nOverall: **{_within(table)}** of {len(table)} runs settle within their "
+                 "bound (1 cm / 0.005 rad tolerance).\n")
+    elif len(bounded):
+        L.append(f"\nOverall: **{_within(bounded)}** of the {len(bounded)} runs whose controller "
+                 f"has a predefined bound settle within it; {len(table) - len(bounded)} runs "
+                 "have no bound.\n")
+    else:
+        L.append("\nNo controller in this sweep has a predefined bound (no bound).\n")
+    L.append("## Worst runs\n")
+    worst = table.assign(_key=table["ratio_overall"].fillna(np.inf)).sort_values(
+        ["_key", "run_id"], ascending=[False, True]).head(10)
+    L.append("| run id | status | overall settling / bound | initial pos / att error | max k "
+             "| max \\|τ_a\\| | max dist amp | re-run |")
+    L.append("|---|---|---|---|---|---|---|---|")
+    for _, row in worst.iterrows():
+        ratio = "never" if not np.isfinite(row["ratio_overall"]) else f"{row['ratio_overall']:.3f}"
+        status = {0: "ok", 1: "non-finite", 2: "pitch limit"}.get(int(row["status"]), "?")
+        L.append(f"| {row['run_id']} | {status} | {ratio} | {row['init_pos_error']:.3f} m / "
+                 f"{row['init_att_error']:.3f} rad | {row['fault_k_max']:.3f} | "
+                 f"{row['fault_tau_a_max']:.2f} | {row['dist_amp_max']:.2f} | "
+                 f"`ptauv sweep {Path(sweep.source).name} --only {row['run_id']}` |")
+    L.append("\n## Saturation\n")
+    L.append("| DOF | runs saturating | mean fraction of time saturated | max | median "
+             "max\\|τ_c\\|/τ_max |\n|---|---|---|---|---|")
+    for d in DOF_NAMES:
+        f = table[f"sat_frac_{d}"].to_numpy(dtype=float)
+        r = table[f"max_tau_c_{d}"].to_numpy(dtype=float) / table[f"tau_max_{d}"].to_numpy()
+        L.append(f"| {d} | {np.mean(f > 0):.3f} | {np.nanmean(f):.4f} | {np.nanmax(f):.4f} | "
+                 f"{np.nanmedian(r):.2f} |")
+    L.append("\n## Figures\n")
+    for key, p in figs.items():
+        L.append(f"![{key}]({p.relative_to(out).as_posix()})\n")
+    L.append("The per-run table is `runs.parquet` (and `runs.csv`): sampled parameters, SPEC "
+             "section 9 metrics per DOF, `status` (0 ok, 1 non-finite, 2 pitch limit), "
+             "`fail_time` and `fail_quantity`.\n")
+    path = out / "summary.md"
+    path.write_text("\n".join(L))
+    return path

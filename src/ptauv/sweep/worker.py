@@ -1,0 +1,107 @@
+"""One chunk of a sweep, simulated as one vmapped batch (runs in a Dask worker or in-process)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..blocks import DOF_NAMES, unstack
+from .sampling import Sweep
+
+METRIC_COLUMNS = (("max_abs_tau_commanded", "max_tau_c"), ("max_abs_tau_applied", "max_tau_sat"),
+                  ("saturation_fraction", "sat_frac"), ("observer_error_max_after_Tc0", "obs_err"),
+                  ("final_abs_error", "final_err"), ("rms_error_after_settling", "rms_after"))
+
+
+def _nan(v: Any) -> float:
+    return np.nan if v is None else v
+
+
+def _row(sweep: Sweep, cell: int, sample: int, scn: Any, m: dict[str, Any], status: int,
+         fail_time: float, fail_quantity: str, eta_d0: np.ndarray) -> dict[str, Any]:
+    row: dict[str, Any] = {"run_id": sweep.run_id(cell, sample), "cell": cell, "sample": sample}
+    for k, v in sweep.cells[cell].values.items():
+        row[f"grid_{k}"] = v
+    row["controller"] = scn.controller.kind
+    row["observer"] = scn.observer.kind
+    row["aux"] = scn.controller.aux
+    row["status"] = status
+    row["fail_time"] = fail_time
+    row["fail_quantity"] = fail_quantity
+    bound = m["bound_s"]
+    row["bound_s"] = _nan(bound)
+    row["settling_overall_s"] = _nan(m["settling_time_overall_s"])
+    row["ratio_overall"] = row["settling_overall_s"] / row["bound_s"]
+    row["within_bound"] = m["settled_within_bound"]  # None: the controller has no bound
+    eta0 = np.asarray(scn.eta0)
+    e0 = eta0 - eta_d0
+    row["init_pos_error"] = float(np.linalg.norm(e0[:3]))
+    row["init_att_error"] = float(np.linalg.norm(e0[3:]))
+    fault = scn.actuator.fault
+    row["fault_k_max"] = float(np.max(fault.k))
+    row["fault_tau_a_max"] = float(np.max(np.abs(fault.tau_a)))
+    amp = np.asarray(getattr(scn.disturbance, "amplitude", np.zeros(5)))
+    row["dist_amp_max"] = float(np.max(np.abs(amp)))
+    for j, dof in enumerate(DOF_NAMES):
+        row[f"settling_{dof}_s"] = _nan(m["settling_time_s"][j])
+        row[f"ratio_{dof}"] = row[f"settling_{dof}_s"] / row["bound_s"]
+        for key, col in METRIC_COLUMNS:
+            row[f"{col}_{dof}"] = _nan(m[key][j])
+        row[f"tau_max_{dof}"] = m["tau_max"][j]
+        row[f"eta0_{dof}"] = float(eta0[j])
+        row[f"k_{dof}"] = float(fault.k[j])
+        row[f"tau_a_{dof}"] = float(fault.tau_a[j])
+        row[f"onset_{dof}"] = float(fault.onset[j])
+        row[f"ramp_{dof}"] = float(fault.ramp[j])
+        row[f"dist_amp_{dof}"] = float(amp[j])
+    return row
+
+
+def run_chunk(sweep: Sweep, cell: int, start: int, stop: int,
+              keep: Sequence[str] = ()) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """Simulate samples [start, stop) of one cell as one vmapped batch.
+
+    The batch is padded to :attr:`Sweep.batch_size` runs (repeating the last) so every chunk of
+    a cell has one shape and compiles once. Returns the per-run metrics table and, for run ids in
+    ``keep``, their decimated trajectories as xarray Datasets.
+    """
+    import jax
+
+    from .. import _config
+    from ..sim.loop import run_batch
+    from ..sim.metrics import metrics_from_arrays
+    from ..sim.results import series, to_dataset
+
+    _config.assert_x64()
+    spec = sweep.cells[cell].spec
+    cfg = spec.config
+    n = stop - start
+    batch = sweep.batch(cell, range(start, stop), pad_to=sweep.batch_size)
+    res = jax.tree_util.tree_map(np.asarray, jax.device_get(run_batch(batch, cfg)))
+    for key, arr in res.logs.items():
+        if arr.dtype != np.float64:
+            raise TypeError(f"worker returned {key} as {arr.dtype}: float64 (x64) is required")
+    names = [sweep.run_id(cell, s) for s in range(start, stop)]
+    scns = unstack(batch, n)
+    sub = jax.tree_util.tree_map(lambda a: a[:n], res)
+    ds = to_dataset(sub, cfg, scns, names)
+    t = ds["time"].values
+    rows = []
+    for i, scn in enumerate(scns):
+        one = ds.isel(run=i)
+        get = lambda v, one=one: series(one, v)
+        m = metrics_from_arrays(t, get("eta_e"), get("tau_c"), get("tau_sat"), get("F_r"),
+                                get("f_l"), scn.controller.bound(),
+                                np.asarray(scn.actuator.tau_max), spec.metrics.tol,
+                                scn.observer.error_window_start())
+        eta_d0 = np.asarray(one["eta_d"].values[0])
+        rows.append(_row(sweep, cell, start + i, scn, m, int(one["status"]),
+                         float(one["fail_time"]), str(one["fail_quantity"].values), eta_d0))
+    df = pd.DataFrame(rows)
+    if "within_bound" in df and df["within_bound"].isna().any():
+        df["within_bound"] = df["within_bound"].astype("boolean")
+    kept = {rid: ds.sel(run=rid) for rid in keep if rid in names}
+    return df, kept

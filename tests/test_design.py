@@ -1,0 +1,164 @@
+"""The design rules: one definition per block, defaults that agree everywhere, a core that does
+not depend on the shell, CF metadata on results."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+import textwrap
+import tomllib
+
+import numpy as np
+import pytest
+
+import ptauv
+from ptauv import registry
+from ptauv.blocks import Option, Param, fields_of
+from ptauv.scenario import block_model, load_scenario, parse_scenario
+
+
+def test_empty_file_is_the_default_scenario():
+    spec = parse_scenario({})
+    assert spec.scenario.to_dict() == ptauv.Scenario().to_dict()
+    assert spec.config == ptauv.SimConfig()
+    assert spec.config.log_interval == 0.01
+    assert type(spec.controller).kind == "smc" and type(spec.observer).kind == "paper"
+    np.testing.assert_allclose(spec.scenario.eta0, ptauv.PAPER_ETA0_IC1)
+
+
+def _all_block_classes():
+    from ptauv.model import ActuatorParams, FaultSchedule, VehicleParams
+
+    classes = [VehicleParams, ActuatorParams, FaultSchedule, ptauv.SimConfig,
+               ptauv.MetricsConfig]
+    for kind in ("controller", "observer", "reference", "disturbance"):
+        classes += [cls for _, cls in registry.items(kind)]
+    return classes
+
+
+@pytest.mark.parametrize("cls", _all_block_classes(), ids=lambda c: c.__name__)
+def test_file_schema_is_derived_from_the_block(cls):
+    model = block_model(cls)
+    for name, spec in fields_of(cls):
+        assert name in model.model_fields, name
+        if isinstance(spec, (Param, Option)):
+            default = model.model_fields[name].default
+            want = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+            assert default == want, name
+    extra = set(model.model_fields) - {n for n, _ in fields_of(cls)} - {"kind"}
+    assert extra == set(getattr(cls, "file_inputs", {})), extra
+
+
+def test_a_range_declared_on_a_block_is_the_file_rule():
+    """The k < 1 bound of FaultSchedule is written once: Python and file refuse the same value,
+    both naming the allowed range."""
+    from ptauv import FaultSchedule, ParameterError
+    from ptauv.scenario import ScenarioError
+
+    with pytest.raises(ParameterError, match="0 ≤ k < 1"):
+        FaultSchedule(k=(0.2, 1.0, 0, 0, 0))
+    with pytest.raises(ScenarioError, match=r"actuator\.fault\.k\.1 = 1\.0.*0 ≤ k < 1"):
+        parse_scenario({"actuator": {"fault": {"k": [0.2, 1.0, 0, 0, 0]}}})
+
+
+def test_show_prints_the_values_that_run():
+    spec = load_scenario("case1_ic1_tc20")
+    text = spec.to_toml()
+    assert "T_c" not in tomllib.loads(text)["controller"]
+    assert f"T_s = {40 / 3!r}" in text and f"T_f = {20 / 3!r}" in text
+    assert "schema_version = 1" in text
+    c2 = load_scenario("case2_ic1_tc20").to_toml()
+    assert "T_c1 = 14.142135623730951" in c2
+
+
+def test_schema_version():
+    from ptauv.scenario import ScenarioError
+
+    assert parse_scenario({"schema_version": 1}).name == "scenario"
+    with pytest.raises(ScenarioError, match="schema_version = 2"):
+        parse_scenario({"schema_version": 2})
+
+
+def test_controller_interface_is_explicit():
+    from ptauv import Controller, Observer
+
+    for _, cls in registry.items("controller"):
+        assert issubclass(cls, Controller)
+    for _, cls in registry.items("observer"):
+        assert issubclass(cls, Observer)
+    with pytest.raises(TypeError):  # abstract methods must be implemented
+        Controller()
+    assert ptauv.ComputedTorquePD().bound() is None
+    assert ptauv.PTSlidingMode().bound() == 15.0
+    assert ptauv.PTBackstepping().bound() == pytest.approx(15.0)
+
+
+def test_results_carry_cf_metadata():
+    ds = ptauv.simulate(ptauv.Scenario(), ptauv.SimConfig(t_final=0.1))
+    assert ds.attrs["Conventions"].startswith("CF-")
+    for name, var in ds.data_vars.items():
+        assert var.attrs.get("long_name"), name
+        if var.dtype == np.float64 and "time" in var.dims:
+            assert "units" in var.attrs, name
+    assert ds["nu"].dims == ("time", "body")
+    assert list(ds["body"].values) == ["u", "v", "w", "q", "r"]
+    assert ds["eta"].dims == ("time", "dof")
+    assert ds["S"].attrs["long_name"] == "sliding variable S"
+
+
+def test_sim_result_is_typed():
+    res = ptauv.run(ptauv.Scenario(), ptauv.SimConfig(t_final=0.1, log_interval=0.05))
+    assert isinstance(res, ptauv.SimResult)
+    assert res.logs["eta"].shape == (3, 5) and res.final.eta.shape == (5,)
+    assert int(res.fail_code) == 0
+
+
+def _python(code: str) -> str:
+    r = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
+                       text=True, check=True)
+    return r.stdout.strip()
+
+
+def test_import_changes_no_cache_or_backend_settings():
+    out = _python("""
+        import jax
+        before = (jax.config.jax_compilation_cache_dir,
+                  jax.config.jax_persistent_cache_min_compile_time_secs)
+        import ptauv, sys
+        after = (jax.config.jax_compilation_cache_dir,
+                 jax.config.jax_persistent_cache_min_compile_time_secs)
+        import ptauv.plots.runs, ptauv.sweep, ptauv.reproduce
+        print(before == after, jax.config.jax_enable_x64, "matplotlib.pyplot" in sys.modules)
+        """)
+    same, x64, pyplot = out.split()
+    assert same == "True" and x64 == "True" and pyplot == "False"
+
+
+def test_core_does_not_import_the_shell():
+    out = _python("""
+        import sys
+        import ptauv, ptauv.sim, ptauv.model, ptauv.control
+        shell = [m for m in ("xarray", "pydantic", "matplotlib", "dask", "typer", "pandas",
+                             "ptauv.scenario", "ptauv.cli", "ptauv.run") if m in sys.modules]
+        print(",".join(shell) or "none")
+        """)
+    assert out == "none"
+
+
+def test_no_import_cycles():
+    """Every module imports on its own in a fresh interpreter (a cycle fails one of them)."""
+    import pkgutil
+
+    mods = [m.name for m in pkgutil.walk_packages(ptauv.__path__, "ptauv.")]
+    code = (f"import importlib, sys\nfor m in {mods!r}:\n    importlib.import_module(m)\n"
+            "    [sys.modules.pop(k) for k in list(sys.modules) if k.startswith('ptauv')]\n"
+            "print('ok')")
+    assert _python(code) == "ok"
+    assert len(mods) > 30
+
+
+def test_frozen_blocks():
+    c = ptauv.PTSlidingMode()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        c.T_s = 3.0  # type: ignore[misc]
