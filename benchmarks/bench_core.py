@@ -1,7 +1,9 @@
-"""Core simulator benchmark: compile time and throughput of the PD closed loop at dt = 1 ms.
+"""Core simulator benchmark: compile time, kernels per RK4 step and throughput at dt = 1 ms.
 
 Prints compile time (cold, and with the persistent compilation cache warm, each in a fresh
-process), single-run throughput for a 100 s run, and batched throughput for several batch sizes.
+process), single-run throughput of the PD baseline loop and of the Case 1 loop, the Case 1
+loop's kernels per RK4 step, and batched throughput for several batch sizes. For a per-core
+figure run it under ``taskset -c 0``.
 Run: ``python benchmarks/bench_core.py [--batches 1,64,1024,8192] [--batch-horizon 2.0]``.
 """
 
@@ -18,13 +20,20 @@ import tempfile
 import time
 
 
+def _pd_scenario():
+    import ptauv
+
+    return ptauv.Scenario(controller=ptauv.ComputedTorquePD(), observer=ptauv.NoObserver())
+
+
 def _compile_phase() -> None:
     import jax
 
     import ptauv
-    from ptauv.sim import _run_single
+    from ptauv.sim.loop import _run_single
 
-    scn, cfg = ptauv.Scenario(), ptauv.SimConfig(t_final=100.0)
+    ptauv.enable_compilation_cache()
+    scn, cfg = _pd_scenario(), ptauv.SimConfig(t_final=100.0)
     t0 = time.perf_counter()
     _run_single.lower(scn, cfg).compile()
     print(json.dumps({"compile_s": time.perf_counter() - t0, "jax": jax.__version__}))
@@ -66,10 +75,12 @@ def main() -> None:
 
     import jax
     import numpy as np
-    from ptauv._pytree import stack
 
     import ptauv
-    from ptauv.sim import run_raw
+    from ptauv import stack
+
+    def run_raw(scn, cfg, batched=False):
+        return ptauv.run_batch(scn, cfg) if batched else ptauv.run(scn, cfg)
 
     print(f"# ptauv {ptauv.__version__}, jax {jax.__version__}, backend {jax.default_backend()}, "
           f"{jax.devices()[0].device_kind}, python {platform.python_version()}, "
@@ -78,16 +89,17 @@ def main() -> None:
         cold, warm = compile_times()
         print(f"compile time (single run, 100 s): cold {cold:.2f} s, warm cache {warm:.2f} s")
 
-    scn = ptauv.Scenario()
-    cfg = ptauv.SimConfig(t_final=args.single_horizon)
+    scn = _pd_scenario()
+    cfg = ptauv.SimConfig(t_final=args.single_horizon, log_interval=0.1)
     jax.block_until_ready(run_raw(scn, cfg))
     dt_s = _timeit(lambda: jax.block_until_ready(run_raw(scn, cfg)))
-    print(f"single run: {cfg.n_steps} steps in {dt_s:.3f} s -> {cfg.n_steps / dt_s:,.0f} steps/s")
+    print(f"PD loop, single run: {cfg.n_steps} steps in {dt_s:.3f} s -> "
+          f"{cfg.n_steps / dt_s:,.0f} steps/s")
 
     cfg_b = ptauv.SimConfig(t_final=args.batch_horizon, log_interval=args.batch_horizon / 10)
     rng = np.random.default_rng(0)
     for n in [int(b) for b in args.batches.split(",")]:
-        base = ptauv.Scenario()
+        base = _pd_scenario()
         batch = stack([base] * n)
         eta0 = np.asarray(batch.eta0) + rng.uniform(-0.2, 0.2, (n, 5))
         batch = dataclasses.replace(batch, eta0=eta0)
@@ -97,18 +109,20 @@ def main() -> None:
         el = _timeit(lambda b=batch: jax.block_until_ready(run_raw(b, cfg_b, batched=True)),
                      repeat=2)
         steps = n * cfg_b.n_steps
-        print(f"batch {n:5d}: {steps:,} run-steps in {el:.3f} s -> {steps / el:,.0f} steps/s "
-              f"(first call incl. compile {first:.2f} s)")
+        print(f"PD loop, batch {n:5d}: {steps:,} run-steps in {el:.3f} s -> "
+              f"{steps / el:,.0f} steps/s (first call incl. compile {first:.2f} s)")
 
     if args.case1:
-        from ptauv.scenario import load_scenario
+        from kernels import count_kernels
 
-        scn1, _ = load_scenario("case1_ic1_tc15").build()
-        cfg1 = ptauv.SimConfig(t_final=args.single_horizon)
+        scn1 = ptauv.Scenario()  # the paper's Case 1 (SMC + oracle observer + paper aux)
+        cfg1 = ptauv.SimConfig(t_final=30.0, log_interval=0.01)
+        k = count_kernels(scn1, cfg1)
+        print(f"Case 1 loop: {k['fusions']} fusions ({k['kernels']} kernels) per RK4 step")
         jax.block_until_ready(run_raw(scn1, cfg1))
-        el = _timeit(lambda: jax.block_until_ready(run_raw(scn1, cfg1)))
-        print(f"Case 1 closed loop (SMC + oracle observer), single 100 s run: {el:.3f} s -> "
-              f"{cfg1.n_steps / el:,.0f} steps/s")
+        el = _timeit(lambda: jax.block_until_ready(run_raw(scn1, cfg1)), repeat=5)
+        print(f"Case 1 closed loop, single 30 s run logged every 10 ms (best of 5): {el:.3f} s "
+              f"-> {el / cfg1.n_steps * 1e6:.2f} us/step, {cfg1.n_steps / el:,.0f} steps/s")
         for n in (64, 1024):
             batch = dataclasses.replace(stack([scn1] * n), eta0=np.asarray(
                 stack([scn1] * n).eta0) + rng.uniform(-0.2, 0.2, (n, 5)))

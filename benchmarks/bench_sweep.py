@@ -29,7 +29,7 @@ def main() -> None:
     from ptauv.sweep import load_sweep, run_sweep
 
     sw = load_sweep(args.file)
-    cfg_steps = round(sw.base["simulation"]["t_final"] / sw.base["simulation"]["dt"])
+    cfg_steps = sw.base.config.n_steps
     print(f"# ptauv {ptauv.__version__}, jax {jax.__version__}, python "
           f"{platform.python_version()}, {os.cpu_count()} CPUs; sweep {sw.spec.name}: "
           f"{sw.n_runs} runs x {cfg_steps} steps, chunk {sw.spec.chunk_size}")

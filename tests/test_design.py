@@ -140,7 +140,7 @@ def test_core_does_not_import_the_shell():
         import sys
         import ptauv, ptauv.sim, ptauv.model, ptauv.control
         shell = [m for m in ("xarray", "pydantic", "matplotlib", "dask", "typer", "pandas",
-                             "ptauv.scenario", "ptauv.cli", "ptauv.run") if m in sys.modules]
+                             "ptauv.scenario", "ptauv.cli", "ptauv.runner") if m in sys.modules]
         print(",".join(shell) or "none")
         """)
     assert out == "none"

@@ -78,7 +78,7 @@ def test_taken_name_is_refused():
 
 
 def test_plugin_controller_through_a_scenario_file(tmp_path):
-    from ptauv.run import run_spec
+    from ptauv.runner import run_spec
 
     spec = load_scenario(_scenario_file(tmp_path))
     assert isinstance(spec.controller, MiniPD)

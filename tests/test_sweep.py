@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ptauv.run import run_spec
+from ptauv.runner import run_spec
 from ptauv.sweep import SweepError, load_sweep, run_one, run_sweep, sweep_from_dict
 
 SMALL = """

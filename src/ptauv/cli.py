@@ -77,7 +77,7 @@ def show(scenario: Annotated[str, typer.Argument(help="preset name or TOML file"
 def run(scenario: Annotated[str, typer.Argument(help="preset name or TOML scenario file")],
         out: OutOpt = Path("out/run"), t_final: TFinalOpt = None) -> None:
     """Simulate one scenario: DIR/results/NAME.nc + .csv, DIR/metrics.json, DIR/figures/."""
-    from .run import run_and_write
+    from .runner import run_and_write
     from .scenario import ScenarioError, load_scenario
     from .sim.results import SimulationDiverged
 

@@ -9,9 +9,9 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from .case1 import CASE1_EXTRA_RUNS, CASE1_PAPER_RUNS, case1_report, reproduce_case1
-from .case2 import CASE2_REFERENCE, CASE2_RUNS, case2_report, reproduce_case2
-from .common import CaseRun, Report
+from .case1 import CASE1_EXTRA_RUNS, CASE1_PAPER_RUNS, case1_report, reproduce_case1, run_case1
+from .case2 import CASE2_REFERENCE, CASE2_RUNS, case2_report, reproduce_case2, run_case2
+from .common import Report
 
 
 def reproduce_all(out: Path, t_final: float | None = None, progress: bool = True,
@@ -19,8 +19,8 @@ def reproduce_all(out: Path, t_final: float | None = None, progress: bool = True
     """Both cases under DIR/case1 and DIR/case2, plus DIR/report.md (both reports, headings one
     level down, figure links relative to DIR) and DIR/metrics.json."""
     out = Path(out)
-    runs = {"case1": reproduce_case1(out / "case1", t_final, progress, log),
-            "case2": reproduce_case2(out / "case2", t_final, progress, log)}
+    runs = {"case1": run_case1(out / "case1", t_final, progress, log),
+            "case2": run_case2(out / "case2", t_final, progress, log)}
     reports = {"case1": case1_report, "case2": case2_report}
     parts = ["# ptauv reproduction of the paper (Cases 1 and 2)\n",
              "Each case's own report, results and figures are in `case1/` and `case2/`.\n"]
@@ -44,8 +44,7 @@ def reproduce(case: str, out: Path, t_final: float | None = None, progress: bool
               log: Callable[[str], None] = print) -> dict[str, Any]:
     """Run a case by name; returns its metrics document (``{"case": ..., "runs": [...]}``, or
     ``{"case": "all", "cases": {...}}``)."""
-    res = CASES[case](out, t_final=t_final, progress=progress, log=log)
-    return res.doc if isinstance(res, CaseRun) else res
+    return CASES[case](out, t_final=t_final, progress=progress, log=log)
 
 
 __all__ = ["CASES", "reproduce", "reproduce_all", "reproduce_case1", "reproduce_case2",

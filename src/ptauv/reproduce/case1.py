@@ -5,13 +5,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .. import __version__
 from ..paper import PAPER_T_C0
 from ..plots.runs import plot_control, plot_errors, plot_observer
-from ..run import RunResult
+from ..runner import RunResult
 from .common import CaseRun, Report, fmt, max_diff, metrics_table, reproduce, vec
 
 CASE1_PAPER_RUNS = ["case1_ic1_tc15", "case1_ic2_tc15", "case1_ic1_tc20", "case1_ic2_tc20",
@@ -20,11 +21,18 @@ CASE1_PAPER_RUNS = ["case1_ic1_tc15", "case1_ic2_tc15", "case1_ic1_tc20", "case1
 CASE1_EXTRA_RUNS = ["case1_ic1_tc15_levant", "case1_ic1_tc15_ptsmo", "case1_ic1_tc15_antiwindup"]
 
 
-def reproduce_case1(out: Path, t_final: float | None = None, progress: bool = True,
-                    log: Callable[[str], None] = print) -> CaseRun:
+def run_case1(out: Path, t_final: float | None = None, progress: bool = True,
+              log: Callable[[str], None] = print) -> CaseRun:
     """Run every Case 1 preset, write results, metrics.json, figures 4–9 and report.md."""
     return reproduce("case1", CASE1_PAPER_RUNS + CASE1_EXTRA_RUNS, case1_figures,
                      case1_report, out, t_final, progress, log)
+
+
+def reproduce_case1(out: Path, t_final: float | None = None, progress: bool = True,
+                    log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run every Case 1 preset; write results, metrics.json, figures and report.md under
+    ``out``; returns the metrics document."""
+    return run_case1(out, t_final, progress, log).doc
 
 
 def case1_figures(by: dict[str, RunResult], fig_dir: Path) -> dict[str, Path]:

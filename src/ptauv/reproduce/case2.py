@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -12,18 +13,25 @@ from .. import __version__
 from ..blocks import DOF_NAMES
 from ..paper import PAPER_T_C0
 from ..plots.runs import plot_control, plot_errors, plot_observer
-from ..run import RunResult
+from ..runner import RunResult
 from .common import CaseRun, Report, fmt, metrics_table, reproduce, sci, vec
 
 CASE2_RUNS = ["case2_ic1_tc15", "case2_ic1_tc20", "case2_ic1_tc15_paperlaw", "case2_ic2_tc15"]
 CASE2_REFERENCE = "case1_ic1_tc15"  # the paper compares Fig 12 with Fig 7
 
 
-def reproduce_case2(out: Path, t_final: float | None = None, progress: bool = True,
-                    log: Callable[[str], None] = print) -> CaseRun:
+def run_case2(out: Path, t_final: float | None = None, progress: bool = True,
+              log: Callable[[str], None] = print) -> CaseRun:
     """Run the Case 2 presets, write results, metrics.json, figures 10–13 and report.md."""
     return reproduce("case2", CASE2_RUNS, case2_figures, case2_report, out, t_final,
                      progress, log, reference=CASE2_REFERENCE)
+
+
+def reproduce_case2(out: Path, t_final: float | None = None, progress: bool = True,
+                    log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run the Case 2 presets; write results, metrics.json, figures and report.md under
+    ``out``; returns the metrics document."""
+    return run_case2(out, t_final, progress, log).doc
 
 
 def case2_figures(by: dict[str, RunResult], fig_dir: Path) -> dict[str, Path]:

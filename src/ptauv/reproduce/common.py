@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..run import RunResult, progress, run_spec, write_metrics, write_results
+from ..runner import RunResult, progress, run_spec, write_metrics, write_results
 from ..scenario import load_scenario
 
 

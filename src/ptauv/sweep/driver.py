@@ -141,7 +141,7 @@ def finalize(sweep: Sweep, out: Path, log: Callable[[str], None] = print) -> pd.
 def run_one(sweep: Sweep, run_id: str, out: str | Path) -> Any:
     """Re-run one run of a sweep alone (``--only ID``): its expanded scenario file, results,
     metrics and figures under ``out/only/ID``."""
-    from ..run import run_and_write
+    from ..runner import run_and_write
 
     cell, sample = sweep.parse_id(run_id)
     spec = sweep.scenario(cell, sample)

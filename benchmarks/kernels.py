@@ -1,0 +1,71 @@
+"""Kernels per RK4 step: the number of compiled XLA kernels (fusions and other non-trivial
+instructions) in the body of the innermost time loop of a run's optimised HLO.
+
+Noise cannot hide it, so it is the regression metric for the loop's cost. Run:
+``python benchmarks/kernels.py [PRESET ...]``.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from typing import Any
+
+_TRIVIAL = {"parameter", "get-tuple-element", "tuple", "constant", "bitcast"}
+
+
+def _computations(hlo: str) -> dict[str, list[str]]:
+    comps: dict[str, list[str]] = {}
+    cur = None
+    for line in hlo.splitlines():
+        m = re.match(r"^(?:ENTRY )?%?([\w.\-]+) .*\{$", line)
+        if m and not line.startswith(" "):
+            cur = m.group(1)
+            comps[cur] = []
+        elif line.startswith("}"):
+            cur = None
+        elif cur:
+            comps[cur].append(line)
+    return comps
+
+
+def count_hlo(hlo: str) -> dict[str, Any]:
+    """Counts for the innermost while loop (the one with the largest trip count per outer
+    iteration is the RK4 step; we take the body with no nested while)."""
+    comps = _computations(hlo)
+    bodies = re.findall(r"while\(%[\w.]+\), condition=%[\w.\-]+, body=%([\w.\-]+)", hlo)
+    best = None
+    for body in bodies:
+        ops: dict[str, int] = {}
+        for line in comps.get(body, []):
+            m = re.search(r"= (?:\(.*?\)|\S+) ([\w\-]+)\(", line)
+            if m and m.group(1) not in _TRIVIAL:
+                ops[m.group(1)] = ops.get(m.group(1), 0) + 1
+        # the step body: the one whose while ops (if any) are not time loops (oracle loop only)
+        entry = {"body": body, "fusions": ops.get("fusion", 0),
+                 "kernels": sum(ops.values()), "ops": ops}
+        if best is None or entry["fusions"] > best["fusions"]:
+            best = entry
+    return best or {"body": None, "fusions": 0, "kernels": 0, "ops": {}}
+
+
+def count_kernels(scn: Any, cfg: Any) -> dict[str, Any]:
+    """Kernel counts of the compiled single run of ``scn`` under ``cfg``."""
+    from ptauv.sim.loop import _run_single
+
+    return count_hlo(_run_single.lower(scn, cfg).compile().as_text())
+
+
+def main() -> None:
+    import ptauv  # noqa: F401
+    from ptauv.scenario import load_scenario
+
+    for name in sys.argv[1:] or ["case1_ic1_tc15", "case2_ic1_tc15"]:
+        spec = load_scenario(name).with_config(t_final=30.0)
+        c = count_kernels(spec.scenario, spec.config)
+        print(f"{name}: {c['fusions']} fusions, {c['kernels']} kernels per RK4 step "
+              f"({', '.join(f'{k} {v}' for k, v in sorted(c['ops'].items()))})")
+
+
+if __name__ == "__main__":
+    main()
