@@ -30,6 +30,12 @@ class Disturbance:
         """This disturbance multiplied by ``s`` (a scalar, or one per run of a batch)."""
         raise NotImplementedError
 
+    def amplitudes(self) -> Any:
+        """Per-DOF amplitude [N, N·m] (what sweeps record and scale); zero by default."""
+        import numpy as np
+
+        return np.zeros(5)
+
     def to_dict(self) -> dict[str, Any]:
         return to_plain(self)
 
@@ -66,6 +72,11 @@ class SinusoidalDisturbance(Disturbance):
 
         amp = np.asarray(self.amplitude) * np.asarray(s, dtype=float)[..., None]
         return dataclasses.replace(self, amplitude=amp)
+
+    def amplitudes(self) -> Any:
+        import numpy as np
+
+        return np.asarray(self.amplitude)
 
 
 @register("disturbance", "none")

@@ -43,7 +43,7 @@ def _row(sweep: Sweep, cell: int, sample: int, scn: Any, m: dict[str, Any], stat
     fault = scn.actuator.fault
     row["fault_k_max"] = float(np.max(fault.k))
     row["fault_tau_a_max"] = float(np.max(np.abs(fault.tau_a)))
-    amp = np.asarray(getattr(scn.disturbance, "amplitude", np.zeros(5)))
+    amp = np.asarray(scn.disturbance.amplitudes())
     row["dist_amp_max"] = float(np.max(np.abs(amp)))
     for j, dof in enumerate(DOF_NAMES):
         row[f"settling_{dof}_s"] = _nan(m["settling_time_s"][j])
