@@ -1,39 +1,107 @@
 """ptauv command-line interface (typer).
 
-The command (not the library) switches on JAX's persistent compilation cache, so a second
-invocation does not compile the closed loop again.
+Exit codes (``docs/errors.md``): 0 done; 1 a simulation diverged (its outputs are written and the
+failure recorded); 2 an input was refused (one message naming the file, the field, the value and
+what is allowed; nothing written); 3 an internal error (the traceback is saved to
+``DIR/error.log``, or to a temporary file when there is no directory yet; ``--debug`` re-raises
+it); 130 interrupted. The command (not the library) switches on JAX's persistent compilation
+cache, so a second invocation does not compile the closed loop again.
 """
 
 from __future__ import annotations
 
+import contextlib
+import sys
+import tempfile
+import traceback
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.table import Table
 
 app = typer.Typer(help="Predefined-time fault-tolerant AUV trajectory tracking (ptauv).",
                   no_args_is_help=True, add_completion=False)
 console = Console()
 err_console = Console(stderr=True)
+_STATE = {"debug": False}
 
 OutOpt = Annotated[Path, typer.Option("--out", "-o", help="output directory")]
 TFinalOpt = Annotated[float | None, typer.Option(
-    "--t-final", help="override the horizon [s] (e.g. a short smoke run)", min=0.001)]
+    "--t-final", help="override the horizon [s] (validated as simulation.t_final in the file)")]
+OverwriteOpt = Annotated[bool, typer.Option(
+    "--overwrite", help="replace ptauv's outputs already in --out (otherwise a non-empty --out "
+    "is refused)")]
 
 
 @app.callback()
-def _main() -> None:
+def _main(debug: Annotated[bool, typer.Option(
+        "--debug", help="re-raise internal errors with their traceback")] = False) -> None:
     """Predefined-time fault-tolerant AUV trajectory tracking (ptauv)."""
     from ._config import enable_compilation_cache
 
+    _STATE["debug"] = debug
     enable_compilation_cache()
 
 
-def _fail(msg: str) -> None:
-    err_console.print(f"[bold red]error:[/] {msg}", highlight=False)
-    raise typer.Exit(code=2)
+def _fail(msg: str, code: int = 2) -> None:
+    err_console.print(f"[bold red]error:[/] {msg}", highlight=False, soft_wrap=True)
+    raise typer.Exit(code=code)
+
+
+def _anticipated() -> tuple[type[BaseException], ...]:
+    from .outputs import OutputError
+    from .registry import RegistryError
+    from .scenario import ScenarioError
+    from .sweep.spec import SweepError
+
+    return (ScenarioError, SweepError, OutputError, RegistryError)
+
+
+@contextlib.contextmanager
+def _guard(out: Path | None) -> Iterator[None]:
+    """Map anticipated input errors to exit 2 and anything unexpected to exit 3 (traceback
+    saved), so no traceback reaches a user."""
+    try:
+        yield
+    except typer.Exit:
+        raise
+    except KeyboardInterrupt:
+        err_console.print("interrupted")
+        raise typer.Exit(code=130) from None
+    except _anticipated() as exc:
+        _fail(str(exc))
+    except Exception as exc:
+        if _STATE["debug"]:
+            raise
+        text = traceback.format_exc()
+        log = None
+        if out is not None and Path(out).is_dir():
+            with contextlib.suppress(OSError):
+                log = Path(out) / "error.log"
+                log.write_text(text)
+        if log is None or not log.is_file():
+            fd, name = tempfile.mkstemp(prefix="ptauv-error-", suffix=".log")
+            with open(fd, "w") as f:
+                f.write(text)
+            log = Path(name)
+        _fail(f"internal error ({type(exc).__name__}: {exc}); this is a bug in ptauv, please "
+              f"report it with the traceback saved to {log} (or rerun with --debug)", code=3)
+
+
+def _plan_run(spec: object, out: Path) -> None:
+    """Print what a run will compute and write; refuse what would not fit."""
+    from .outputs import check_budget, human
+
+    cfg = spec.config  # type: ignore[attr-defined]
+    n_logs = cfg.n_steps // cfg.log_every + 1
+    memory = 2 * n_logs * 16 * 5 * 8.0
+    disk = n_logs * 16 * 5 * (8 + 19) + 2e6
+    console.print(f"plan: {cfg.n_steps:,} RK4 steps, {n_logs:,} logged instants, about "
+                  f"{human(disk)} of results", highlight=False)
+    check_budget(f"this run ({cfg.n_steps:,} steps logged every {cfg.log_interval} s)", memory,
+                 disk, out)
 
 
 @app.command()
@@ -51,77 +119,91 @@ def version() -> None:
 @app.command()
 def scenarios() -> None:
     """List the preset scenarios shipped with ptauv."""
-    from .scenario import load_scenario, preset_names
+    with _guard(None):
+        from .scenario import load_scenario, preset_names
 
-    for name in preset_names():
-        sf = load_scenario(name)
-        console.print(f"[bold]{name}[/]  controller={sf.controller.kind} "
-                      f"observer={sf.observer.kind} aux={sf.controller.aux}")
-        console.print(f"    {sf.description}", highlight=False)
+        for name in preset_names():
+            sf = load_scenario(name)
+            console.print(f"[bold]{name}[/]  controller={sf.controller.kind} "
+                          f"observer={sf.observer.kind} aux={sf.controller.aux}")
+            console.print(f"    {sf.description}", highlight=False)
 
 
 @app.command()
 def show(scenario: Annotated[str, typer.Argument(help="preset name or TOML file")]) -> None:
-    """Print the fully resolved scenario that would run (TOML, every key, validated as
-    ``run`` validates it)."""
-    from .scenario import ScenarioError, load_scenario
+    """Print the fully resolved scenario that would run (TOML, every key), validated as ``run``
+    validates it."""
+    with _guard(None):
+        from .scenario import load_scenario
 
-    try:
         sf = load_scenario(scenario)
-    except ScenarioError as exc:
-        _fail(str(exc))
-    typer.echo(sf.to_toml(), nl=False)  # raw: valid TOML, never wrapped
+        typer.echo(sf.to_toml(), nl=False)  # raw: valid TOML, never wrapped
 
 
 @app.command()
 def run(scenario: Annotated[str, typer.Argument(help="preset name or TOML scenario file")],
-        out: OutOpt = Path("out/run"), t_final: TFinalOpt = None) -> None:
-    """Simulate one scenario: DIR/results/NAME.nc + .csv, DIR/metrics.json, DIR/figures/."""
-    from .runner import run_and_write
-    from .scenario import ScenarioError, load_scenario
-    from .sim.results import SimulationDiverged
+        out: OutOpt = Path("out/run"), t_final: TFinalOpt = None,
+        overwrite: OverwriteOpt = False) -> None:
+    """Simulate one scenario: DIR/results/NAME.nc + .csv, DIR/metrics.json, DIR/figures/,
+    DIR/provenance.json."""
+    with _guard(out):
+        from .outputs import check_dir, prepare_dir
+        from .runner import run_and_write, with_horizon
+        from .scenario import load_scenario
 
-    try:
-        sf = load_scenario(scenario)
+        sf = with_horizon(load_scenario(scenario), t_final)
+        _plan_run(sf, out)
+        check_dir(out, overwrite=overwrite)
+        prepare_dir(out, overwrite=overwrite)
         with console.status(f"simulating {sf.name} …"):
-            r = run_and_write(sf, out, t_final)
-    except (ScenarioError, SimulationDiverged) as exc:
-        _fail(str(exc))
-    m = r.metrics
-    peaks = ", ".join(f"{x:.3g}" for x in m["max_abs_tau_commanded"])
-    bound = "no bound" if m["bound_s"] is None else f"bound {m['bound_s']:g} s"
-    console.print(f"{r.name}: overall settling {m['settling_time_overall_s']} s "
-                  f"({bound}), max|τ_c| per DOF [{peaks}]")
-    console.print(f"wrote {out}/metrics.json, {out}/results/, {out}/figures/")
+            r = run_and_write(sf, out)
+        m = r.metrics
+        peaks = ", ".join("nan" if x is None else f"{x:.3g}" for x in m["max_abs_tau_commanded"])
+        bound = "no bound" if m["bound_s"] is None else f"bound {m['bound_s']:g} s"
+        console.print(f"{r.name}: overall settling {m['settling_time_overall_s']} s "
+                      f"({bound}), max|τ_c| per DOF [{peaks}]")
+        console.print(f"wrote {out}/metrics.json, {out}/results/, {out}/figures/")
+        if r.failure:
+            _fail(f"{r.failure}; the outputs up to then are in {out} (status recorded in "
+                  "metrics.json)", code=1)
 
 
 @app.command()
 def reproduce(case: Annotated[str, typer.Argument(help="case1, case2 or all")],
               out: OutOpt = Path("out/case1"), t_final: TFinalOpt = None,
-              progress: Annotated[bool, typer.Option(help="show a progress bar")] = True
-              ) -> None:
-    """Reproduce a case of the paper: figures, results, metrics.json and report.md."""
-    from .reproduce import CASES
-    from .reproduce import reproduce as run_case
+              progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+              overwrite: OverwriteOpt = False) -> None:
+    """Reproduce a case of the paper: figures, results, metrics.json, report.md,
+    provenance.json."""
+    from rich.table import Table
 
-    if case not in CASES:
-        _fail(f"unknown case '{case}': choose one of {', '.join(CASES)}")
-    doc = run_case(case, out, t_final=t_final, progress=progress, log=console.print)
-    runs = ([m for d in doc["cases"].values() for m in d["runs"]] if case == "all"
-            else doc["runs"])
-    table = Table("run", "observer", "aux", "bound [s]", "settled [s]", "within bound",
-                  "max|τ_c| sway [N]")
-    table.columns[0].no_wrap = True
-    for m in runs:
-        st = m["settling_time_overall_s"]
-        b = m["bound_s"]
-        table.add_row(m["name"], m["observer"], m["aux"],
-                      "no bound" if b is None else f"{b:.3g}",
-                      "never" if st is None else f"{st:.3g}",
-                      "no bound" if b is None else str(m["settled_within_bound"]),
-                      f"{m['max_abs_tau_commanded'][1]:.0f}")
-    console.print(table)
-    console.print(f"report: {out}/report.md")
+    with _guard(out):
+        from .outputs import check_dir, prepare_dir
+        from .reproduce import CASES, presets
+        from .reproduce import reproduce as run_case
+        from .reproduce.common import load_presets
+
+        if case not in CASES:
+            _fail(f"unknown case '{case}': choose one of {', '.join(CASES)}")
+        load_presets(presets(case), t_final)  # validate the override before anything runs
+        check_dir(out, overwrite=overwrite)
+        prepare_dir(out, overwrite=overwrite)
+        doc = run_case(case, out, t_final=t_final, progress=progress, log=console.print)
+        runs = ([m for d in doc["cases"].values() for m in d["runs"]] if case == "all"
+                else doc["runs"])
+        table = Table("run", "observer", "aux", "bound [s]", "settled [s]", "within bound",
+                      "max|τ_c| sway [N]")
+        table.columns[0].no_wrap = True
+        for m in runs:
+            st = m["settling_time_overall_s"]
+            b = m["bound_s"]
+            table.add_row(m["name"], m["observer"], m["aux"],
+                          "no bound" if b is None else f"{b:.3g}",
+                          "never" if st is None else f"{st:.3g}",
+                          "no bound" if b is None else str(m["settled_within_bound"]),
+                          f"{m['max_abs_tau_commanded'][1]:.0f}")
+        console.print(table)
+        console.print(f"report: {out}/report.md")
 
 
 @app.command("sweep")
@@ -137,33 +219,37 @@ def sweep_cmd(
     only: Annotated[str | None, typer.Option(
         help="re-run one run id alone (writes DIR/only/ID/ with its scenario file)")] = None,
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+    overwrite: OverwriteOpt = False,
 ) -> None:
     """Monte Carlo sweep: chunked vmapped batches on Dask, resumable Parquet results, summary."""
-    from .scenario import ScenarioError
-    from .sweep import SweepError, load_sweep, run_one, run_sweep
+    with _guard(out):
+        from .outputs import human
+        from .sweep import load_sweep, run_one, run_sweep
+        from .sweep.driver import plan
 
-    try:
         sw = load_sweep(sweep_file)
         if only:
-            r = run_one(sw, only, out)
+            r = run_one(sw, only, out, overwrite=overwrite)
             b = r.metrics["bound_s"]
             console.print(f"{only}: overall settling {r.metrics['settling_time_overall_s']} s "
                           f"({'no bound' if b is None else f'bound {b:g} s'}); wrote "
                           f"{out}/only/{only}/")
+            if r.failure:
+                _fail(f"{r.failure} (as in the sweep's table); outputs in {out}/only/{only}",
+                      code=1)
             return
-        console.print(f"sweep {sw.spec.name}: {sw.n_runs} runs in {len(sw.chunks())} chunks "
-                      f"({len(sw.cells)} grid cell(s))")
+        p = plan(sw)
+        console.print(f"sweep {sw.spec.name}: {sw.n_runs:,} runs in {len(sw.chunks()):,} chunks "
+                      f"({len(sw.cells)} grid cell(s)); {p['steps']:,.0f} RK4 steps; about "
+                      f"{human(p['chunk_memory'])} of memory per chunk and {human(p['disk'])} of "
+                      "results", highlight=False)
         table = run_sweep(sw, out, workers=workers, scheduler=scheduler, resume=resume,
-                          progress=progress, log=console.print)
-    except (SweepError, ScenarioError) as exc:
-        _fail(str(exc))
-    except KeyboardInterrupt:
-        raise typer.Exit(code=130) from None
-    if table is not None:
-        bounded = table[table["bound_s"].notna()]
-        frac = (f"{bounded['within_bound'].astype(float).mean():.3f} of {len(bounded)} runs "
-                "settled within their bound" if len(bounded) else "no bound")
-        console.print(f"{frac}; summary: {out}/summary.md")
+                          overwrite=overwrite, progress=progress, log=console.print)
+        if table is not None:
+            bounded = table[table["bound_s"].notna()]
+            frac = (f"{bounded['within_bound'].astype(float).mean():.3f} of {len(bounded)} runs "
+                    "settled within their bound" if len(bounded) else "no bound")
+            console.print(f"{frac}; summary: {out}/summary.md")
 
 
 def main() -> None:  # pragma: no cover
@@ -172,3 +258,4 @@ def main() -> None:  # pragma: no cover
 
 if __name__ == "__main__":  # pragma: no cover
     main()
+    sys.exit(0)

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import __version__
 from .scenario import ScenarioSpec
-from .sim.loop import Scenario, SimConfig
+from .sim.loop import FAIL_LABELS, FAIL_NONE, Scenario, SimConfig
 from .sim.metrics import run_metrics
 from .sim.results import series, simulate, to_csv, to_netcdf
 
@@ -37,16 +37,22 @@ class RunResult:
     def name(self) -> str:
         return self.spec.name
 
+    @property
+    def failure(self) -> str | None:
+        """The divergence message, or None for a run that finished."""
+        m = self.metrics
+        if m["status"] == "ok":
+            return None
+        return (f"{self.name}: simulation stopped at t = {m['fail_time']:.6g} s: {m['status']} "
+                f"in {m['fail_quantity']}")
 
-def override_horizon(cfg: SimConfig, t_final: float | None) -> SimConfig:
-    """``cfg`` with another horizon (``--t-final``); the log interval falls back to dt when it
-    does not divide the new horizon."""
+
+def with_horizon(spec: ScenarioSpec, t_final: float | None) -> ScenarioSpec:
+    """``spec`` with another horizon (``--t-final``), validated exactly as ``t_final`` in the
+    file (a :class:`~ptauv.scenario.ScenarioError` with the file's message otherwise)."""
     if t_final is None:
-        return cfg
-    log = cfg.log_interval
-    if round(t_final / log) * log != t_final:
-        log = cfg.dt
-    return dataclasses.replace(cfg, t_final=t_final, log_interval=log)
+        return spec
+    return spec.with_overrides(f"--t-final {t_final!r}", t_final=t_final)
 
 
 def metrics_entry(spec: ScenarioSpec, scn: Scenario, cfg: SimConfig, ds: Any) -> dict[str, Any]:
@@ -57,6 +63,7 @@ def metrics_entry(spec: ScenarioSpec, scn: Scenario, cfg: SimConfig, ds: Any) ->
     t_c0 = obs.error_window_start()
     m = run_metrics(ds, bound, np.asarray(scn.actuator.tau_max), spec.metrics.tol,
                     observer_t0=t_c0)
+    code = int(ds["status"])
     entry: dict[str, Any] = {
         "name": spec.name,
         "description": spec.description,
@@ -70,6 +77,9 @@ def metrics_entry(spec: ScenarioSpec, scn: Scenario, cfg: SimConfig, ds: Any) ->
         "dt": cfg.dt,
         "t_final": cfg.t_final,
         "log_interval": cfg.log_interval,
+        "status": FAIL_LABELS[code],
+        "fail_time": None if code == FAIL_NONE else float(ds["fail_time"]),
+        "fail_quantity": None if code == FAIL_NONE else str(ds["fail_quantity"].values),
         **m,
     }
     logs = {v: series(ds, v) for v in ds.data_vars if ds[v].ndim == 2}
@@ -77,11 +87,14 @@ def metrics_entry(spec: ScenarioSpec, scn: Scenario, cfg: SimConfig, ds: Any) ->
     return entry
 
 
-def run_spec(spec: ScenarioSpec, t_final: float | None = None) -> RunResult:
-    """Simulate one validated scenario and compute its metrics."""
+def run_spec(spec: ScenarioSpec, t_final: float | None = None,
+             raise_on_failure: bool = True) -> RunResult:
+    """Simulate one validated scenario and compute its metrics. A run that diverges raises
+    :class:`~ptauv.sim.results.SimulationDiverged`, or with ``raise_on_failure=False`` returns
+    its result with the failure recorded (``metrics["status"]``, values after it NaN)."""
+    spec = with_horizon(spec, t_final)
     scn, cfg = spec.build()
-    cfg = override_horizon(cfg, t_final)
-    ds = simulate(scn, cfg, name=spec.name)
+    ds = simulate(scn, cfg, name=spec.name, raise_on_failure=raise_on_failure)
     ds.attrs["scenario_name"] = spec.name
     ds.attrs["scenario_toml"] = spec.to_toml()
     return RunResult(spec, scn, cfg, ds, metrics_entry(spec, scn, cfg, ds))
@@ -106,8 +119,9 @@ def write_metrics(case: str, results: Sequence[RunResult], out: Path,
     return path
 
 
-def progress(items: Sequence[Any], label: str, show: bool) -> Iterator[Any]:
-    """Iterate ``items`` with a rich progress bar (when ``show``)."""
+def progress(items: Sequence[Any], label: str, show: bool,
+             key: Any = str) -> Iterator[Any]:
+    """Iterate ``items`` with a rich progress bar (when ``show``), naming each by ``key``."""
     if not show:
         yield from items
         return
@@ -117,7 +131,7 @@ def progress(items: Sequence[Any], label: str, show: bool) -> Iterator[Any]:
                   MofNCompleteColumn(), TimeElapsedColumn(), transient=False) as prog:
         task = prog.add_task(label, total=len(items))
         for it in items:
-            prog.update(task, description=f"{label}: {it}")
+            prog.update(task, description=f"{label}: {key(it)}")
             yield it
             prog.advance(task)
 
@@ -129,11 +143,16 @@ def plot_horizon(r: RunResult) -> float:
         r.config.t_final
 
 
-def run_and_write(spec: ScenarioSpec, out: Path, t_final: float | None = None) -> RunResult:
-    """``ptauv run``: results, metrics.json and two figures for one scenario."""
+def run_and_write(spec: ScenarioSpec, out: Path, t_final: float | None = None,
+                  provenance: bool = True) -> RunResult:
+    """``ptauv run``: results, metrics.json, two figures and provenance.json (last) for one
+    scenario in the prepared directory ``out``. A diverged run is written too, its failure
+    recorded in the metrics (``status``, ``fail_time``, ``fail_quantity``)."""
+    from .outputs import now, write_provenance
     from .plots.runs import plot_control, plot_errors
 
-    r = run_spec(spec, t_final)
+    start = now()
+    r = run_spec(spec, t_final, raise_on_failure=False)
     write_results([r], out)
     write_metrics("custom", [r], out)
     tmax = plot_horizon(r)
@@ -143,4 +162,6 @@ def run_and_write(spec: ScenarioSpec, out: Path, t_final: float | None = None) -
     plot_errors([(r.name, r.ds)], out / "figures" / f"{r.name}_errors", title, marks, tmax)
     plot_control(r.ds, np.asarray(r.scenario.actuator.tau_max), out / "figures" /
                  f"{r.name}_control", title, tmax)
+    if provenance:
+        write_provenance(out, start=start, inputs=spec.inputs)
     return r

@@ -36,6 +36,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, create_model
 
 from . import _toml, registry
@@ -90,8 +91,8 @@ def _param_type(spec: Param) -> tuple[Any, Any]:
 
 
 def _option_type(spec: Option) -> tuple[Any, Any]:
-    if spec.choices is None:
-        return bool, spec.default
+    if spec.choices is None:  # TOML has booleans: "yes" or 1 is refused
+        return Annotated[bool, Field(strict=True, description=spec.doc)], spec.default
 
     def check(v: str) -> str:
         allowed = spec.allowed_values()
@@ -220,6 +221,9 @@ class ScenarioSpec:
     metrics: MetricsConfig
     source: str = "<dict>"
     plugins: tuple[str, ...] = ()
+    inputs: tuple[str, ...] = ()
+    """The files this scenario was read from (the file, its ``base`` chain, plugin files;
+    presets as ``preset:NAME``), for provenance."""
 
     def build(self) -> tuple[Scenario, SimConfig]:
         """(Scenario, SimConfig)."""
@@ -263,8 +267,16 @@ class ScenarioSpec:
         return _toml.dumps(self.to_dict())
 
     def with_config(self, **changes: Any) -> ScenarioSpec:
-        """A copy with :class:`SimConfig` fields replaced (validated like the file's)."""
+        """A copy with :class:`SimConfig` fields replaced (checked by SimConfig)."""
         return dataclasses.replace(self, config=dataclasses.replace(self.config, **changes))
+
+    def with_overrides(self, what: str, **simulation: Any) -> ScenarioSpec:
+        """A copy with ``[simulation]`` values overridden (e.g. ``--t-final``), validated exactly
+        as the same values in the file, with the same messages (``what`` names the override in
+        the message)."""
+        data = merge(self.to_dict(), {"simulation": simulation})
+        spec = validate(data, f"{self.source} with {what}", self.plugins)
+        return dataclasses.replace(spec, inputs=self.inputs)
 
 
 def validate(data: Mapping[str, Any], source: str = "<dict>",
@@ -320,9 +332,16 @@ def validate(data: Mapping[str, Any], source: str = "<dict>",
     except ParameterError as exc:
         raise ScenarioError(f"invalid scenario {source}:\n"
                             + _param_line(exc, "initial.")) from None
-    return ScenarioSpec(name=name, description=description, scenario=scn,
-                        config=built["simulation"], metrics=built["metrics"], source=source,
-                        plugins=tuple(plugins))
+    cfg = built["simulation"]
+    theta0 = float(np.asarray(scn.eta0)[3])
+    if abs(theta0) >= np.radians(cfg.pitch_limit_deg):
+        raise ScenarioError(
+            f"invalid scenario {source}:\n  initial.eta0[3] = {theta0!r} "
+            f"({np.degrees(theta0):.1f}°): the initial pitch must be inside the pitch limit "
+            f"|θ| < simulation.pitch_limit_deg = {cfg.pitch_limit_deg:g}° (the run would stop "
+            "at once)")
+    return ScenarioSpec(name=name, description=description, scenario=scn, config=cfg,
+                        metrics=built["metrics"], source=source, plugins=tuple(plugins))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -372,9 +391,10 @@ def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 
 
 def resolve(data: dict[str, Any], where: Path | None, seen: tuple[str, ...] = ()
-            ) -> tuple[dict[str, Any], list[str]]:
-    """Merge ``base`` chains; returns the merged mapping and the plugins of the whole chain
-    (resolved to absolute paths for files)."""
+            ) -> tuple[dict[str, Any], list[str], list[str]]:
+    """Merge ``base`` chains; returns the merged mapping, the plugins of the whole chain
+    (resolved to absolute paths for files) and the input files read (``preset:NAME`` for
+    presets), for provenance."""
     data = copy.deepcopy(data)
     plugins = data.pop("plugins", [])
     if not (isinstance(plugins, list) and all(isinstance(p, str) for p in plugins)):
@@ -384,8 +404,9 @@ def resolve(data: dict[str, Any], where: Path | None, seen: tuple[str, ...] = ()
     except registry.RegistryError as exc:
         raise ScenarioError(str(exc)) from None
     base = data.pop("base", None)
+    files = [p for p in plugins if p.endswith(".py")]
     if base is None:
-        return data, plugins
+        return data, plugins, files
     if not isinstance(base, str):
         raise ScenarioError(f"base = {base!r} is invalid: allowed a preset name or a file path")
     if base in seen:
@@ -394,30 +415,38 @@ def resolve(data: dict[str, Any], where: Path | None, seen: tuple[str, ...] = ()
     if base in preset_names():
         parent = tomllib.loads(preset_text(base))
         parent_dir = None
+        files.append(f"preset:{base}")
     elif cand.is_file():
         parent = read_toml(cand)
         parent_dir = cand.parent
+        files.append(str(cand))
     else:
         raise ScenarioError(f"base = '{base}' is neither a preset ({', '.join(preset_names())}) "
                             f"nor a file")
-    parent, parent_plugins = resolve(parent, parent_dir, seen + (base,))
-    return merge(parent, data), parent_plugins + [p for p in plugins if p not in parent_plugins]
+    parent, parent_plugins, parent_files = resolve(parent, parent_dir, seen + (base,))
+    return (merge(parent, data), parent_plugins + [p for p in plugins if p not in parent_plugins],
+            files + [f for f in parent_files if f not in files])
 
 
 def parse_scenario(data: Mapping[str, Any], source: str = "<dict>",
-                   where: Path | None = None) -> ScenarioSpec:
-    """Validate a scenario mapping (resolving ``base`` and loading ``plugins`` first)."""
-    merged, plugins = resolve(dict(data), where)
-    return validate(merged, source, tuple(plugins))
+                   where: Path | None = None, inputs: tuple[str, ...] = ()) -> ScenarioSpec:
+    """Validate a scenario mapping (resolving ``base`` and loading ``plugins`` first);
+    ``inputs`` are the files it was read from (for provenance)."""
+    merged, plugins, files = resolve(dict(data), where)
+    spec = validate(merged, source, tuple(plugins))
+    return dataclasses.replace(spec, inputs=tuple(dict.fromkeys(list(inputs) + files)))
 
 
 def load_scenario(spec: str | Path) -> ScenarioSpec:
     """Load a scenario from a preset name or a TOML file path."""
     spec_s = str(spec)
     if spec_s in preset_names():
-        return parse_scenario(tomllib.loads(preset_text(spec_s)), f"preset '{spec_s}'")
+        return parse_scenario(tomllib.loads(preset_text(spec_s)), f"preset '{spec_s}'",
+                              inputs=(f"preset:{spec_s}",))
     path = Path(spec)
+    if path.is_dir():
+        raise ScenarioError(f"'{spec_s}' is a directory, not a scenario file")
     if not path.is_file():
         raise ScenarioError(f"no scenario file or preset named '{spec_s}'; presets: "
                             f"{', '.join(preset_names())}")
-    return parse_scenario(read_toml(path), str(path), path.parent)
+    return parse_scenario(read_toml(path), str(path), path.parent, inputs=(str(path),))

@@ -122,3 +122,9 @@ class Observer(abc.ABC):
 
     def to_dict(self) -> dict[str, Any]:
         return to_plain(self)
+
+def max_abs_finite(x: np.ndarray) -> list[float | None]:
+    """Per-DOF max |x| over time ignoring NaN (None where a DOF has no finite sample)."""
+    a = np.abs(np.asarray(x, dtype=float))
+    fin = np.isfinite(a)
+    return [float(a[fin[:, j], j].max()) if fin[:, j].any() else None for j in range(a.shape[1])]

@@ -9,9 +9,10 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from ..outputs import now, write_provenance
 from .case1 import CASE1_EXTRA_RUNS, CASE1_PAPER_RUNS, case1_report, reproduce_case1, run_case1
 from .case2 import CASE2_REFERENCE, CASE2_RUNS, case2_report, reproduce_case2, run_case2
-from .common import Report
+from .common import Report, load_presets
 
 
 def reproduce_all(out: Path, t_final: float | None = None, progress: bool = True,
@@ -19,6 +20,8 @@ def reproduce_all(out: Path, t_final: float | None = None, progress: bool = True
     """Both cases under DIR/case1 and DIR/case2, plus DIR/report.md (both reports, headings one
     level down, figure links relative to DIR) and DIR/metrics.json."""
     out = Path(out)
+    start = now()
+    load_presets(presets("all"), t_final)  # refuse an invalid --t-final before anything runs
     runs = {"case1": run_case1(out / "case1", t_final, progress, log),
             "case2": run_case2(out / "case2", t_final, progress, log)}
     reports = {"case1": case1_report, "case2": case2_report}
@@ -31,8 +34,16 @@ def reproduce_all(out: Path, t_final: float | None = None, progress: bool = True
     doc = {"case": "all", "ptauv_version": __version__,
            "cases": {case: cr.doc for case, cr in runs.items()}}
     (out / "metrics.json").write_text(json.dumps(doc, indent=2, allow_nan=False))
+    write_provenance(out, start=start, inputs=[f"preset:{n}" for n in presets("all")])
     log(f"wrote {out / 'report.md'} and {out / 'metrics.json'}")
     return doc
+
+
+def presets(case: str) -> list[str]:
+    """The presets a case runs."""
+    c1 = CASE1_PAPER_RUNS + CASE1_EXTRA_RUNS
+    c2 = CASE2_RUNS + [CASE2_REFERENCE]
+    return {"case1": c1, "case2": c2, "all": c1 + [n for n in c2 if n not in c1]}[case]
 
 
 CASES: dict[str, Callable[..., Any]] = {"case1": reproduce_case1, "case2": reproduce_case2,
@@ -47,5 +58,5 @@ def reproduce(case: str, out: Path, t_final: float | None = None, progress: bool
     return CASES[case](out, t_final=t_final, progress=progress, log=log)
 
 
-__all__ = ["CASES", "reproduce", "reproduce_all", "reproduce_case1", "reproduce_case2",
+__all__ = ["CASES", "presets", "reproduce", "reproduce_all", "reproduce_case1", "reproduce_case2",
            "CASE1_PAPER_RUNS", "CASE1_EXTRA_RUNS", "CASE2_RUNS", "CASE2_REFERENCE"]

@@ -10,8 +10,9 @@ from typing import Any
 
 import numpy as np
 
-from ..runner import RunResult, progress, run_spec, write_metrics, write_results
-from ..scenario import load_scenario
+from ..outputs import now, write_provenance
+from ..runner import RunResult, progress, run_spec, with_horizon, write_metrics, write_results
+from ..scenario import ScenarioSpec, load_scenario
 
 
 @dataclasses.dataclass
@@ -50,10 +51,14 @@ class CaseRun:
 ReportFn = Callable[[dict[str, RunResult], dict[str, Path], Path, Report], Report]
 
 
-def run_many(names: Sequence[str], t_final: float | None, show: bool,
-             label: str) -> list[RunResult]:
-    """Run presets by name (with a progress bar)."""
-    return [run_spec(load_scenario(n), t_final) for n in progress(list(names), label, show)]
+def load_presets(names: Sequence[str], t_final: float | None = None) -> list[ScenarioSpec]:
+    """Load and validate presets (with the ``--t-final`` override), before anything runs."""
+    return [with_horizon(load_scenario(n), t_final) for n in names]
+
+
+def run_many(specs: Sequence[ScenarioSpec], show: bool, label: str) -> list[RunResult]:
+    """Run validated scenarios (with a progress bar)."""
+    return [run_spec(s) for s in progress(list(specs), label, show, key=lambda s: s.name)]
 
 
 def reproduce(case: str, names: Sequence[str], figures: Callable[..., dict[str, Path]],
@@ -63,7 +68,9 @@ def reproduce(case: str, names: Sequence[str], figures: Callable[..., dict[str, 
     and report.md. A ``reference`` run is simulated for comparison but not part of the case's
     results (its metrics go under ``reference_case1``)."""
     out = Path(out)
-    results = run_many(list(names) + ([reference] if reference else []), t_final, show, case)
+    specs = load_presets(list(names) + ([reference] if reference else []), t_final)
+    start = now()
+    results = run_many(specs, show, case)
     by = {r.name: r for r in results}
     results = [r for r in results if r.name != reference]
     write_results(results, out)
@@ -72,6 +79,7 @@ def reproduce(case: str, names: Sequence[str], figures: Callable[..., dict[str, 
     doc_path = write_metrics(case, results, out, extra)
     path = out / "report.md"
     path.write_text(report(by, figs, out, Report()).text())
+    write_provenance(out, start=start, inputs=[i for s in specs for i in s.inputs])
     log(f"wrote {doc_path}, {path} and {len(figs)} figures under {out}")
     return CaseRun(by, figs, json.loads(doc_path.read_text()), out)
 

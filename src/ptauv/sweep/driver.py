@@ -12,6 +12,7 @@ from typing import Any
 import pandas as pd
 
 from .sampling import Sweep, sweep_from_dict
+from .spec import SweepError
 from .storage import atomic_write, done_chunks, prepare_out, read_table, write_chunk
 
 
@@ -43,11 +44,20 @@ def _chunk_task(payload: dict[str, Any], cell: int, start: int, stop: int,
                      keep)
 
 
+SCHEDULER_TIMEOUT_S = 10.0
+"""How long to wait for a Dask scheduler given by address before refusing."""
+
+
 def _executor(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
-        return Client(scheduler), None
+        try:
+            return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answered within "
+                             f"{SCHEDULER_TIMEOUT_S:g} s ({type(exc).__name__}: {exc}); check "
+                             "the address (tcp://HOST:PORT) and that the scheduler runs") from None
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=40)
@@ -55,19 +65,24 @@ def _executor(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
 
 
 def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
-              scheduler: str | None = None, resume: bool = False, progress: bool = True,
-              max_chunks: int | None = None, log: Callable[[str], None] = print
-              ) -> pd.DataFrame | None:
+              scheduler: str | None = None, resume: bool = False, overwrite: bool = False,
+              progress: bool = True, max_chunks: int | None = None,
+              log: Callable[[str], None] = print) -> pd.DataFrame | None:
     """Run (or resume) a sweep into ``out``; returns the final table, or None if stopped early.
 
     ``workers=0`` runs the chunks in this process; ``workers=N`` starts a LocalCluster of N
     processes (default: one per core); ``scheduler`` connects to a running Dask scheduler.
-    ``max_chunks`` stops after that many new chunks (used to test interruption).
+    ``resume`` continues this sweep's results in ``out``; ``overwrite`` replaces ptauv outputs
+    there. ``max_chunks`` stops after that many new chunks (used to test interruption).
     """
+    from ..outputs import now
     from .worker import run_chunk
 
     out = Path(out)
-    prepare_out(sweep, out, resume)
+    start_time = now()
+    check_plan(sweep, out)
+    prepare_out(sweep, out, resume, overwrite, log)
+    fp = sweep.fingerprint()
     chunks = sweep.chunks()
     done = set(done_chunks(sweep, out))
     todo = [c for c in chunks if c not in done]
@@ -82,7 +97,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
 
         for rid, ds in kept.items():
             atomic_write(out / "trajectories" / f"{rid}.nc", lambda p, ds=ds: to_netcdf(ds, p))
-        write_chunk(out, cell, start, df)
+        write_chunk(out, cell, start, df, fp)
 
     bar = _Bar(len(todo), sum(c[2] - c[1] for c in todo), progress)
     try:
@@ -116,7 +131,49 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
     bar.close()
     if len(done_chunks(sweep, out)) < len(chunks):
         return None
-    return finalize(sweep, out, log)
+    table = finalize(sweep, out, log)
+    write_provenance_of(sweep, out, start_time)
+    return table
+
+
+def write_provenance_of(sweep: Sweep, out: Path, start: str) -> None:
+    """provenance.json of a sweep directory (written last)."""
+    from ..outputs import write_provenance
+
+    inputs = ([sweep.source] if Path(sweep.source).is_file() else []) + list(sweep.base.inputs)
+    write_provenance(out, start=start, inputs=inputs, seeds={"seed": sweep.spec.seed},
+                     extra={"sweep_fingerprint": sweep.fingerprint()})
+
+
+MAX_CHUNKS = 100_000
+"""More chunks than this is refused (each is a task; raise chunk_size)."""
+
+
+def plan(sweep: Sweep) -> dict[str, float]:
+    """What a sweep will compute and write: runs, steps, chunks, memory per chunk and disk."""
+    cfg = sweep.base.config
+    n_logs = cfg.n_steps // cfg.log_every + 1
+    n_vars = 16
+    per_run_log = n_logs * n_vars * 5 * 8.0
+    return {"runs": sweep.n_runs, "steps": float(sweep.n_runs) * cfg.n_steps,
+            "chunks": len(sweep.chunks()),
+            "chunk_memory": 3 * sweep.batch_size * per_run_log,
+            "disk": sweep.n_runs * 1500.0 + len(sweep.spec.trajectories) * per_run_log}
+
+
+def check_plan(sweep: Sweep, out: Path) -> None:
+    """Refuse a sweep that would not fit (too many chunks, memory per chunk, disk)."""
+    from ..outputs import OutputError, check_budget
+
+    p = plan(sweep)
+    if p["chunks"] > MAX_CHUNKS:
+        raise SweepError(f"{sweep.source}: {p['chunks']:,} chunks of chunk_size = "
+                         f"{sweep.spec.chunk_size} runs is more than the {MAX_CHUNKS:,} ptauv "
+                         "schedules; raise chunk_size")
+    try:
+        check_budget(f"sweep {sweep.spec.name}", p["chunk_memory"], p["disk"], out)
+    except OutputError as exc:
+        raise SweepError(str(exc)) from None
 
 
 def sweep(path: str | Path, out: str | Path, **kwargs: Any) -> pd.DataFrame | None:
@@ -138,16 +195,25 @@ def finalize(sweep: Sweep, out: Path, log: Callable[[str], None] = print) -> pd.
     return table
 
 
-def run_one(sweep: Sweep, run_id: str, out: str | Path) -> Any:
+def run_one(sweep: Sweep, run_id: str, out: str | Path, overwrite: bool = False) -> Any:
     """Re-run one run of a sweep alone (``--only ID``): its expanded scenario file, results,
-    metrics and figures under ``out/only/ID``."""
+    metrics, figures and provenance under ``out/only/ID`` (a diverged run is written too, its
+    failure in the metrics)."""
+    import dataclasses
+
+    from ..outputs import check_dir, prepare_dir
     from ..runner import run_and_write
 
     cell, sample = sweep.parse_id(run_id)
     spec = sweep.scenario(cell, sample)
     target = Path(out) / "only" / run_id
-    target.mkdir(parents=True, exist_ok=True)
-    (target / f"{run_id}.toml").write_text(spec.to_toml())
+    scenario_file = target / f"{run_id}.toml"
+    check_dir(target, overwrite=overwrite, extra=[scenario_file.name])
+    prepare_dir(target, overwrite=overwrite, extra=[scenario_file.name])
+    scenario_file.write_text(spec.to_toml())
+    spec = dataclasses.replace(spec, inputs=(str(scenario_file),
+                                             *([sweep.source] if Path(sweep.source).is_file()
+                                               else [])))
     return run_and_write(spec, target)
 
 

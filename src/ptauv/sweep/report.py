@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 from typing import Any
 
@@ -71,6 +72,8 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path) -> Path:
     else:
         L.append("\nNo controller in this sweep has a predefined bound (no bound).\n")
     L.append("## Worst runs\n")
+    rerun = (f"ptauv sweep {shlex.quote(str(Path(sweep.source).resolve()))} --out "
+             f"{shlex.quote(str(out.resolve()))}")
     worst = table.assign(_key=table["ratio_overall"].fillna(np.inf)).sort_values(
         ["_key", "run_id"], ascending=[False, True]).head(10)
     L.append("| run id | status | overall settling / bound | initial pos / att error | max k "
@@ -82,7 +85,7 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path) -> Path:
         L.append(f"| {row['run_id']} | {status} | {ratio} | {row['init_pos_error']:.3f} m / "
                  f"{row['init_att_error']:.3f} rad | {row['fault_k_max']:.3f} | "
                  f"{row['fault_tau_a_max']:.2f} | {row['dist_amp_max']:.2f} | "
-                 f"`ptauv sweep {Path(sweep.source).name} --only {row['run_id']}` |")
+                 f"`{rerun} --only {row['run_id']}` |")
     L.append("\n## Saturation\n")
     L.append("| DOF | runs saturating | mean fraction of time saturated | max | median "
              "max\\|τ_c\\|/τ_max |\n|---|---|---|---|---|")

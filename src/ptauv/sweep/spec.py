@@ -26,7 +26,6 @@ from ..scenario import (
     preset_names,
     preset_text,
     read_toml,
-    resolve,
     validate,
 )
 
@@ -218,13 +217,13 @@ def load_base(ref: str, where: Path | None) -> ScenarioSpec:
     import tomllib
 
     if ref in preset_names():
-        return parse_scenario(tomllib.loads(preset_text(ref)), f"base '{ref}'")
+        return parse_scenario(tomllib.loads(preset_text(ref)), f"base '{ref}'",
+                              inputs=(f"preset:{ref}",))
     path = (where / ref) if where is not None else Path(ref)
     if not path.is_file():
         raise SweepError(f"base = '{ref}' is neither a preset ({', '.join(preset_names())}) "
                          "nor a file")
-    data, plugins = resolve(read_toml(path), path.parent)
-    return validate(data, f"base '{ref}'", tuple(plugins))
+    return parse_scenario(read_toml(path), f"base '{ref}'", path.parent, inputs=(str(path),))
 
 
 def format_errors(exc: ValidationError, source: str) -> str:

@@ -15,7 +15,7 @@ from ...blocks import Param, option, param, pytree_block
 from ...model.params import VehicleParams
 from ...model.plant import J_dot_mul, M_eta_inv_mul, M_eta_mul, body_command, nominal_forces
 from ...paper import PAPER_P1, PAPER_THEOREM4_V2
-from ..base import Controller, Logged
+from ..base import Controller, Logged, max_abs_finite
 from ..pt import lemma2_residual, lemma2_time_bound, sig_pair
 from ..signals import Signals
 
@@ -166,14 +166,16 @@ class PTBackstepping(Controller):
         sq = lambda v: np.sum(np.asarray(logs[v]) ** 2, axis=1)
         v2 = sq("eta_e") + sq("z2") + sq("sigma1") + sq("chi")
         norm = np.sqrt(sq("eta_e"))
-        has = bool(np.any(after))
+        has = bool(np.any(after & np.isfinite(v2)))
+        fin = lambda x: float(x) if np.isfinite(x) else None  # a diverged run logs NaN
         return {
-            "max_abs_chi": [float(v) for v in np.nanmax(np.abs(logs["chi"]), axis=0)],
+            "max_abs_chi": max_abs_finite(logs["chi"]),
             "residual_bound_theorem4": {
                 "Gamma2": rb["Gamma2"], "V2_bound": rb["V2_bound"],
                 "eta_e_norm_bound": rb["eta_e_norm_bound"], "paper_value": PAPER_THEOREM4_V2,
-                "measured_V2_max_after_bound": float(v2[after].max()) if has else None,
-                "measured_eta_e_norm_max_after_bound": float(norm[after].max()) if has else None,
-                "measured_eta_e_norm_final": float(norm[-1]),
+                "measured_V2_max_after_bound": fin(np.nanmax(v2[after])) if has else None,
+                "measured_eta_e_norm_max_after_bound": (fin(np.nanmax(norm[after])) if has
+                                                        else None),
+                "measured_eta_e_norm_final": fin(norm[-1]),
             },
         }

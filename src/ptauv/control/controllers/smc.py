@@ -13,7 +13,7 @@ from ...blocks import Param, option, param, pytree_block
 from ...model.params import VehicleParams
 from ...model.plant import M_eta_inv_mul, body_command
 from ...paper import PAPER_P1
-from ..base import Controller, Logged
+from ..base import Controller, Logged, max_abs_finite
 from ..pt import phi_sig_set, pt_term
 from ..signals import Signals
 
@@ -115,6 +115,4 @@ class PTSlidingMode(Controller):
 
     def extra_metrics(self, t: Any, logs: Any) -> dict[str, Any]:
         """``max_abs_chi``: the largest |χ| per DOF (the paper's auxiliary system stays 0)."""
-        import numpy as np
-
-        return {"max_abs_chi": [float(v) for v in np.nanmax(np.abs(logs["chi"]), axis=0)]}
+        return {"max_abs_chi": max_abs_finite(logs["chi"])}
