@@ -1,6 +1,12 @@
-"""Trajectories of every preset and of three runs of the example sweep, bit for bit against the
-values recorded with ptauv 0.1.0 before the design refactor (tests/data/regression/,
-20 s of each preset logged every 0.1 s; 10 s of the sweep runs)."""
+"""Trajectories of every preset and of three runs of the example sweep against the values
+recorded with ptauv 0.1.0 before the design refactor (tests/data/regression/, 20 s of each preset
+logged every 0.1 s; 10 s of the sweep runs).
+
+The refactor itself reproduced them bit for bit. The flat loop carry of 0.2.0 (one state
+vector instead of one per component, for speed) changes the fusion of the RK4 arithmetic and so
+the last bits; the criterion since then: Case 1 η, ν within 1e-10 (forces within 1e-9), Case 2
+within the tolerances of the golden test (η 1e-8; inputs 5e-3 N: the paper-law run's τ_c samples
+a non-Lipschitz term), and settling times equal on the log grid."""
 
 from __future__ import annotations
 
@@ -11,18 +17,31 @@ import pytest
 
 import ptauv
 from ptauv.scenario import load_scenario, preset_names
+from ptauv.sim.metrics import settling_time
 from ptauv.sweep import load_sweep
 
 ROOT = Path(__file__).parent
 DATA = np.load(ROOT / "data" / "regression" / "presets_v0.1.0.npz")
 
 
+TOL = {"case1": {"eta": 1e-10, "nu": 1e-10, "tau_c": 1e-9, "tau_sat": 1e-9, "F_r": 1e-9,
+                  "f_l": 1e-9},
+       "case2": {"eta": 1e-8, "nu": 1e-7, "tau_c": 5e-3, "tau_sat": 5e-3, "F_r": 5e-3,
+                 "f_l": 5e-3}}
+
+
 @pytest.mark.parametrize("name", preset_names())
 def test_preset_trajectories_are_unchanged(name):
     spec = load_scenario(name).with_config(t_final=20.0, log_interval=0.1)
     ds = ptauv.simulate(spec.scenario, spec.config)
-    for var in ("eta", "nu", "tau_c", "tau_sat", "F_r", "f_l"):
-        np.testing.assert_array_equal(ds[var].values, DATA[f"{name}/{var}"], err_msg=var)
+    tol = TOL[name.split("_")[0]]
+    for var, atol in tol.items():
+        np.testing.assert_allclose(ds[var].values, DATA[f"{name}/{var}"], rtol=0, atol=atol,
+                                   err_msg=var)
+    eta_d = ds["eta_d"].values
+    old = settling_time(ds.time.values, DATA[f"{name}/eta"] - eta_d, spec.metrics.tol)
+    new = settling_time(ds.time.values, ds["eta_e"].values, spec.metrics.tol)
+    np.testing.assert_array_equal(new, old)
 
 
 def test_example_sweep_samples_are_unchanged():
@@ -31,8 +50,9 @@ def test_example_sweep_samples_are_unchanged():
         spec = sw.scenario(0, s).with_config(t_final=10.0, log_interval=0.1)
         ds = ptauv.simulate(spec.scenario, spec.config)
         for var in ("eta", "nu", "tau_c"):
-            np.testing.assert_array_equal(ds[var].values,
-                                          DATA[f"sweep_case1_1000_c00-s{s:06d}/{var}"])
+            np.testing.assert_allclose(ds[var].values,
+                                       DATA[f"sweep_case1_1000_c00-s{s:06d}/{var}"], rtol=0,
+                                       atol=TOL["case1"][var])
 
 
 def test_every_preset_is_covered():

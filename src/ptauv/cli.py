@@ -131,8 +131,7 @@ def scenarios() -> None:
 
 @app.command()
 def show(scenario: Annotated[str, typer.Argument(help="preset name or TOML file")]) -> None:
-    """Print the fully resolved scenario that would run (TOML, every key), validated as ``run``
-    validates it."""
+    """Print the fully resolved scenario that would run (TOML, every key; validated as run does)."""
     with _guard(None):
         from .scenario import load_scenario
 
@@ -144,8 +143,7 @@ def show(scenario: Annotated[str, typer.Argument(help="preset name or TOML file"
 def run(scenario: Annotated[str, typer.Argument(help="preset name or TOML scenario file")],
         out: OutOpt = Path("out/run"), t_final: TFinalOpt = None,
         overwrite: OverwriteOpt = False) -> None:
-    """Simulate one scenario: DIR/results/NAME.nc + .csv, DIR/metrics.json, DIR/figures/,
-    DIR/provenance.json."""
+    """Simulate one scenario: results (NetCDF, CSV), metrics.json, figures, provenance.json."""
     with _guard(out):
         from .outputs import check_dir, prepare_dir
         from .runner import run_and_write, with_horizon
@@ -173,8 +171,7 @@ def reproduce(case: Annotated[str, typer.Argument(help="case1, case2 or all")],
               out: OutOpt = Path("out/case1"), t_final: TFinalOpt = None,
               progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
               overwrite: OverwriteOpt = False) -> None:
-    """Reproduce a case of the paper: figures, results, metrics.json, report.md,
-    provenance.json."""
+    """Reproduce a case of the paper: figures, results, metrics.json, report.md, provenance."""
     from rich.table import Table
 
     with _guard(out):

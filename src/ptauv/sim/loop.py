@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
+from jax.flatten_util import ravel_pytree
 
 from ..blocks import (
     DOF_NAMES,
@@ -156,11 +157,11 @@ class LoopState(NamedTuple):
 
 
 class Carry(NamedTuple):
-    """The time loop's carry: step counter, state, held command (sampled control) and the
-    failure record (code, step, flattened-state index)."""
+    """The time loop's carry: step counter, the flattened :class:`LoopState`, held command
+    (sampled control) and the failure record (code, step, flattened-state index)."""
 
     k: Array
-    X: LoopState
+    X: Array
     hold: Array
     code: Array
     k_fail: Array
@@ -264,23 +265,6 @@ def _solve_oracle_loop(scn: Scenario, X: LoopState, sig: Signals, F_known: Array
     return tau, outs
 
 
-def rk4_closed_loop(scn: Scenario, t: Array, X: LoopState, dt: float,
-                    tau_hold: Array | None = None, update: Array | bool = True
-                    ) -> tuple[LoopState, Array]:
-    """One RK4 step of the closed loop; returns (X(t+dt), the command applied)."""
-    f = partial(closed_loop, scn, tau_hold=tau_hold, update=update)
-    rest = None
-    if tau_hold is not None:  # stages 2-4 hold the command chosen at stage 1
-        rest = lambda o1: partial(closed_loop, scn, tau_hold=o1["tau_c"], update=False)
-    Xn, o1 = rk4_step(f, t, X, dt, rest)
-    return Xn, o1["tau_c"]
-
-
-def _flat(X: Any) -> Array:
-    leaves = [jnp.ravel(v) for v in jax.tree_util.tree_leaves(X)]
-    return jnp.concatenate(leaves)
-
-
 def state_labels(scn: Scenario) -> list[str]:
     """Human-readable names of the flattened closed-loop state components (for error messages),
     in the order of the failure index."""
@@ -307,40 +291,52 @@ def failure_quantity(code: int, index: int, cfg: SimConfig, labels: list[str]) -
 
 
 def _run(scn: Scenario, cfg: SimConfig) -> SimResult:
-    """Simulate one scenario (pure; jit/vmap it)."""
+    """Simulate one scenario (pure; jit/vmap it).
+
+    The loop carries the closed-loop state as one flat vector (``ravel_pytree`` of the
+    :class:`LoopState`), so each RK4 stage update, the freeze on failure and the finiteness check
+    are one operation on it rather than one per state component.
+    """
     dt = cfg.dt
     n_ctrl = cfg.control_every
     sampled = n_ctrl > 0
     pitch_lim = math.radians(cfg.pitch_limit_deg)
+    flat0, unravel = ravel_pytree(initial_state(scn))
+
+    def rhs(t: Array, x: Array, **kw: Any) -> tuple[Array, dict[str, Array]]:
+        dX, o = closed_loop(scn, t, unravel(x), **kw)
+        return ravel_pytree(dX)[0], o
+
+    def advance(k: Array, x: Array, hold: Array) -> tuple[Array, Array]:
+        t = k * dt
+        if sampled:
+            f = partial(rhs, tau_hold=hold, update=(k % n_ctrl) == 0)
+            rest = lambda o1: partial(rhs, tau_hold=o1["tau_c"], update=False)
+        else:
+            f, rest = rhs, None
+        xn, o1 = rk4_step(f, t, x, dt, rest)
+        return xn, o1["tau_c"]
 
     def step(c: Carry, _: None) -> tuple[Carry, None]:
-        t = c.k * dt
-        if sampled:
-            Xn, tau_used = rk4_closed_loop(scn, t, c.X, dt, c.hold, (c.k % n_ctrl) == 0)
-        else:
-            Xn, tau_used = rk4_closed_loop(scn, t, c.X, dt)
-        flat = _flat(Xn)
-        finite = jnp.isfinite(flat)
-        all_finite = jnp.all(finite)
-        pitch_ok = jnp.abs(Xn.eta[3]) < pitch_lim
-        ok = all_finite & pitch_ok
+        xn, tau_used = advance(c.k, c.X, c.hold)
+        all_finite = jnp.isfinite(jnp.max(jnp.abs(xn)))  # NaN and inf both propagate
+        ok = all_finite & (jnp.abs(xn[3]) < pitch_lim)  # xn[3] is θ: η leads the state
         fresh_fail = (c.code == FAIL_NONE) & ~ok
-        new_code = jnp.where(all_finite, FAIL_PITCH, FAIL_NONFINITE)
-        code = jnp.where(fresh_fail, new_code, c.code)
+        code = jnp.where(fresh_fail, jnp.where(all_finite, FAIL_PITCH, FAIL_NONFINITE), c.code)
         k_fail = jnp.where(fresh_fail, c.k + 1, c.k_fail)
-        i_fail = jnp.where(fresh_fail, jnp.where(all_finite, 3, jnp.argmin(finite)), c.i_fail)
         keep = code == FAIL_NONE
-        X = jax.tree_util.tree_map(lambda a, b: jnp.where(keep, a, b), Xn, c.X)
+        x = jnp.where(keep, xn, c.X)
         hold = jnp.where(keep, tau_used, c.hold) if sampled else c.hold
-        return Carry(c.k + 1, X, hold, code, k_fail, i_fail), None
+        return Carry(c.k + 1, x, hold, code, k_fail, c.i_fail), None
 
     def logged_at(c: Carry) -> dict[str, Array]:
         t = c.k * dt
+        X = unravel(c.X)
         if sampled:
-            _, o = closed_loop(scn, t, c.X, c.hold, (c.k % n_ctrl) == 0)
+            _, o = closed_loop(scn, t, X, c.hold, (c.k % n_ctrl) == 0)
         else:
-            _, o = closed_loop(scn, t, c.X)
-        return {"eta": c.X.eta, "nu": c.X.nu, **o}
+            _, o = closed_loop(scn, t, X)
+        return {"eta": X.eta, "nu": X.nu, **o}
 
     def outer(c: Carry, _: None) -> tuple[Carry, dict[str, Array]]:
         log = logged_at(c)
@@ -348,13 +344,17 @@ def _run(scn: Scenario, cfg: SimConfig) -> SimResult:
         return c, log
 
     zero_i = jnp.asarray(0, dtype=jnp.int64)
-    carry0 = Carry(zero_i, initial_state(scn), jnp.zeros(5), zero_i,
-                   jnp.asarray(-1, dtype=jnp.int64), zero_i)
+    carry0 = Carry(zero_i, flat0, jnp.zeros(5), zero_i, jnp.asarray(-1, dtype=jnp.int64), zero_i)
     n_outer = cfg.n_steps // cfg.log_every
     carry, logs = jax.lax.scan(outer, carry0, None, length=n_outer)
     last = logged_at(carry)
     logs = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b[None]]), logs, last)
-    return SimResult(logs, carry.X, carry.code, carry.k_fail, carry.i_fail)
+    # which component went non-finite: redo the failing step from the frozen state (once per
+    # run, after the loop, instead of an argmin at every step)
+    redo, _ = advance(jnp.maximum(carry.k_fail - 1, 0), carry.X, carry.hold)
+    i_fail = jnp.where(carry.code == FAIL_NONFINITE, jnp.argmin(jnp.isfinite(redo)),
+                       jnp.where(carry.code == FAIL_PITCH, 3, 0))
+    return SimResult(logs, unravel(carry.X), carry.code, carry.k_fail, i_fail)
 
 
 _run_single = jax.jit(_run, static_argnums=1)
