@@ -50,6 +50,32 @@ def compile_times() -> tuple[float, float]:
     return out[0], out[1]
 
 
+def c_reference(horizon: float = 30.0) -> float | None:
+    """Build and run the hand-written C loop of ``../shared/bench/`` (the yardstick; see its
+    README): µs per RK4 step on this machine, or None when it is not there or cannot be built."""
+    import re
+    import shutil
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[2] / "shared" / "bench" / "limit.c"
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if not src.is_file() or cc is None:
+        return None
+    with tempfile.TemporaryDirectory() as d:
+        exe = Path(d) / "limit"
+        r = subprocess.run([cc, "-O2", "-march=native", "-o", str(exe), str(src), "-lm"],
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            return None
+        best = None
+        for _ in range(3):
+            out = subprocess.run([str(exe), str(horizon), "1e-3", "1", "1"], capture_output=True,
+                                 text=True, check=True).stdout
+            us = float(re.search(r"us/step ([0-9.]+)", out).group(1))
+            best = us if best is None else min(best, us)
+        return best
+
+
 def _timeit(fn, repeat: int = 3) -> float:
     best = float("inf")
     for _ in range(repeat):
@@ -121,8 +147,15 @@ def main() -> None:
         print(f"Case 1 loop: {k['fusions']} fusions ({k['kernels']} kernels) per RK4 step")
         jax.block_until_ready(run_raw(scn1, cfg1))
         el = _timeit(lambda: jax.block_until_ready(run_raw(scn1, cfg1)), repeat=5)
+        us = el / cfg1.n_steps * 1e6
         print(f"Case 1 closed loop, single 30 s run logged every 10 ms (best of 5): {el:.3f} s "
-              f"-> {el / cfg1.n_steps * 1e6:.2f} us/step, {cfg1.n_steps / el:,.0f} steps/s")
+              f"-> {us:.2f} us/step, {cfg1.n_steps / el:,.0f} steps/s")
+        c_us = c_reference()
+        if c_us is None:
+            print("C reference: ../shared/bench/limit.c not found or not buildable (skipped)")
+        else:
+            print(f"C reference (../shared/bench/limit.c, -O2 -march=native, best of 3): "
+                  f"{c_us:.2f} us/step -> ptauv / C = {us / c_us:.2f}x")
         for n in (64, 1024):
             batch = dataclasses.replace(stack([scn1] * n), eta0=np.asarray(
                 stack([scn1] * n).eta0) + rng.uniform(-0.2, 0.2, (n, 5)))

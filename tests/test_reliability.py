@@ -326,3 +326,16 @@ def test_resume_with_another_version_is_refused(tmp_path, monkeypatch):
     _refused(invoke("sweep", p, "--out", out, "--workers", "0", "--resume"),
              "different sweep", "written by ptauv")
     shutil.rmtree(out)
+
+
+def test_figures_option(tmp_path):
+    r = invoke("run", "case1_ic1_tc15", "--out", tmp_path / "n", "--t-final", "1",
+               "--figures", "none")
+    assert r.exit_code == 0, r.output
+    assert not (tmp_path / "n" / "figures").exists() and (tmp_path / "n" / "metrics.json").is_file()
+    r = invoke("run", "case1_ic1_tc15", "--out", tmp_path / "p", "--t-final", "1",
+               "--figures", "png")
+    assert r.exit_code == 0 and not list((tmp_path / "p" / "figures").glob("*.svg"))
+    assert list((tmp_path / "p" / "figures").glob("*.png"))
+    _refused(invoke("run", "case1_ic1_tc15", "--out", tmp_path / "q", "--figures", "gif"),
+             "--figures", "gif")

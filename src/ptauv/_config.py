@@ -51,6 +51,28 @@ def enable_compilation_cache(path: str | Path | None = None) -> Path | None:
     return target
 
 
+def pin_to_one_core(core: int | None = None) -> int | None:
+    """Restrict this process (the calling thread and every thread started after it, such as
+    XLA's CPU thread pool) to one CPU core; returns the core, or None where affinity is not
+    supported or ``PTAUV_PIN=0``.
+
+    Why: a single closed-loop run is ~150 tiny XLA kernels per RK4 step, which XLA's CPU runtime
+    spreads over its thread pool; the cross-core hand-offs cost more than they gain (measured:
+    ~10.4 µs per step on two cores, ~7.0 µs pinned to one; ``benchmarks/RESULTS.md``). The
+    ``ptauv`` command pins ``run`` and ``reproduce`` and one LocalCluster sweep worker per core;
+    the library never does it on its own. Call it before the first JAX computation.
+    """
+    if os.environ.get("PTAUV_PIN", "1").strip() == "0" or not hasattr(os, "sched_setaffinity"):
+        return None
+    try:
+        cores = sorted(os.sched_getaffinity(0))
+        target = cores[0] if core is None else cores[core % len(cores)]
+        os.sched_setaffinity(0, {target})
+    except OSError:
+        return None
+    return target
+
+
 def assert_x64() -> None:
     """Raise if JAX is not in float64 mode (it must be enabled before any array is created)."""
     if not jax.config.read("jax_enable_x64"):

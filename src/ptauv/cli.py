@@ -90,6 +90,13 @@ def _guard(out: Path | None) -> Iterator[None]:
               f"report it with the traceback saved to {log} (or rerun with --debug)", code=3)
 
 
+def _pin() -> None:
+    """Single runs go faster on one core (see :func:`ptauv._config.pin_to_one_core`)."""
+    from ._config import pin_to_one_core
+
+    pin_to_one_core()
+
+
 def _plan_run(spec: object, out: Path) -> None:
     """Print what a run will compute and write; refuse what would not fit."""
     from .outputs import check_budget, human
@@ -142,19 +149,24 @@ def show(scenario: Annotated[str, typer.Argument(help="preset name or TOML file"
 @app.command()
 def run(scenario: Annotated[str, typer.Argument(help="preset name or TOML scenario file")],
         out: OutOpt = Path("out/run"), t_final: TFinalOpt = None,
-        overwrite: OverwriteOpt = False) -> None:
+        overwrite: OverwriteOpt = False,
+        figures: Annotated[str, typer.Option(
+            help="figure formats: png,svg | png | svg | none")] = "png,svg") -> None:
     """Simulate one scenario: results (NetCDF, CSV), metrics.json, figures, provenance.json."""
     with _guard(out):
         from .outputs import check_dir, prepare_dir
-        from .runner import run_and_write, with_horizon
+        from .runner import FIGURE_CHOICES, run_and_write, with_horizon
         from .scenario import load_scenario
 
+        if figures not in FIGURE_CHOICES:
+            _fail(f"--figures {figures!r}: allowed {' | '.join(FIGURE_CHOICES)}")
+        _pin()
         sf = with_horizon(load_scenario(scenario), t_final)
         _plan_run(sf, out)
         check_dir(out, overwrite=overwrite)
         prepare_dir(out, overwrite=overwrite)
         with console.status(f"simulating {sf.name} …"):
-            r = run_and_write(sf, out)
+            r = run_and_write(sf, out, figures=FIGURE_CHOICES[figures])
         m = r.metrics
         peaks = ", ".join("nan" if x is None else f"{x:.3g}" for x in m["max_abs_tau_commanded"])
         bound = "no bound" if m["bound_s"] is None else f"bound {m['bound_s']:g} s"
@@ -182,6 +194,7 @@ def reproduce(case: Annotated[str, typer.Argument(help="case1, case2 or all")],
 
         if case not in CASES:
             _fail(f"unknown case '{case}': choose one of {', '.join(CASES)}")
+        _pin()
         load_presets(presets(case), t_final)  # validate the override before anything runs
         check_dir(out, overwrite=overwrite)
         prepare_dir(out, overwrite=overwrite)

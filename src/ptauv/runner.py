@@ -143,25 +143,34 @@ def plot_horizon(r: RunResult) -> float:
         r.config.t_final
 
 
+FIGURE_CHOICES = {"png,svg": ("png", "svg"), "png": ("png",), "svg": ("svg",), "none": ()}
+"""``--figures`` values and the formats they write."""
+
+
 def run_and_write(spec: ScenarioSpec, out: Path, t_final: float | None = None,
-                  provenance: bool = True) -> RunResult:
-    """``ptauv run``: results, metrics.json, two figures and provenance.json (last) for one
-    scenario in the prepared directory ``out``. A diverged run is written too, its failure
-    recorded in the metrics (``status``, ``fail_time``, ``fail_quantity``)."""
+                  provenance: bool = True,
+                  figures: tuple[str, ...] = ("png", "svg")) -> RunResult:
+    """``ptauv run``: results, metrics.json, two figures (in ``figures`` formats; none when
+    empty) and provenance.json (last) for one scenario in the prepared directory ``out``. A
+    diverged run is written too, its failure recorded in the metrics (``status``,
+    ``fail_time``, ``fail_quantity``)."""
     from .outputs import now, write_provenance
-    from .plots.runs import plot_control, plot_errors
 
     start = now()
     r = run_spec(spec, t_final, raise_on_failure=False)
     write_results([r], out)
     write_metrics("custom", [r], out)
-    tmax = plot_horizon(r)
-    b = r.metrics["bound_s"]
-    marks = [(b, "bound")] if b is not None else []
-    title = r.spec.description or r.name
-    plot_errors([(r.name, r.ds)], out / "figures" / f"{r.name}_errors", title, marks, tmax)
-    plot_control(r.ds, np.asarray(r.scenario.actuator.tau_max), out / "figures" /
-                 f"{r.name}_control", title, tmax)
+    if figures:
+        from .plots.runs import plot_control, plot_errors
+
+        tmax = plot_horizon(r)
+        b = r.metrics["bound_s"]
+        marks = [(b, "bound")] if b is not None else []
+        title = r.spec.description or r.name
+        plot_errors([(r.name, r.ds)], out / "figures" / f"{r.name}_errors", title, marks, tmax,
+                    formats=figures)
+        plot_control(r.ds, np.asarray(r.scenario.actuator.tau_max), out / "figures" /
+                     f"{r.name}_control", title, tmax, formats=figures)
     if provenance:
         write_provenance(out, start=start, inputs=spec.inputs)
     return r

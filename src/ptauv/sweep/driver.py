@@ -48,6 +48,18 @@ SCHEDULER_TIMEOUT_S = 10.0
 """How long to wait for a Dask scheduler given by address before refusing."""
 
 
+def _pin_worker(worker: Any) -> None:
+    """Pin a LocalCluster worker process to core ``name % ncores``: one worker per core (XLA's
+    threads otherwise contend across cores)."""
+    from .._config import pin_to_one_core
+
+    try:
+        index = int(worker.name)
+    except (TypeError, ValueError):
+        return
+    pin_to_one_core(index)
+
+
 def _executor(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
     from dask.distributed import Client, LocalCluster
 
@@ -61,7 +73,18 @@ def _executor(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=40)
-    return Client(cluster), cluster
+    client = Client(cluster)
+    if n <= (os.cpu_count() or 1):
+        from distributed.diagnostics.plugin import WorkerPlugin
+
+        class PinWorker(WorkerPlugin):
+            name = "ptauv-pin"
+
+            def setup(self, worker: Any) -> None:
+                _pin_worker(worker)
+
+        client.register_plugin(PinWorker())
+    return client, cluster
 
 
 def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
