@@ -3,4 +3,10 @@ import os
 os.environ.setdefault("PTAUV_CACHE_DIR", os.path.join(os.path.dirname(__file__), "..", ".cache",
                                                       "jax-tests"))
 
+# the CLI pins single runs to one core; keep the test process (and the LocalClusters it starts)
+# free to use every core (the pinning itself is tested in a subprocess)
+os.environ.setdefault("PTAUV_PIN", "0")
+
 import ptauv  # noqa: E402,F401  (enables x64 before any array exists)
+
+ptauv.enable_compilation_cache()  # the tests' own cache (PTAUV_CACHE_DIR above)

@@ -162,3 +162,22 @@ def test_frozen_blocks():
     c = ptauv.PTSlidingMode()
     with pytest.raises(dataclasses.FrozenInstanceError):
         c.T_s = 3.0  # type: ignore[misc]
+
+
+def test_pin_to_one_core_in_a_subprocess():
+    out = _python("""
+        import os
+        os.environ["PTAUV_PIN"] = "1"
+        from ptauv._config import pin_to_one_core
+        core = pin_to_one_core()
+        print(core, sorted(os.sched_getaffinity(0)))
+        """)
+    core, cpus = out.split(" ", 1)
+    assert cpus == f"[{core}]"
+    off = _python("""
+        import os
+        os.environ["PTAUV_PIN"] = "0"
+        from ptauv._config import pin_to_one_core
+        print(pin_to_one_core(), len(os.sched_getaffinity(0)) == os.cpu_count())
+        """)
+    assert off == "None True"

@@ -85,13 +85,17 @@ def _written(path: tuple) -> str:
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.sampled_from(CANDIDATES))
 def test_one_invalid_value_in_a_scenario_is_refused_naming_it(case):
+    _assert_refused(case)
+
+
+def _assert_refused(case: tuple) -> None:
     path, table, value = case
     data = copy.deepcopy(BASE)
     if table is not None:
         data[path[0]] = dict(table)
     _set(data, path, value)
     with pytest.raises(ScenarioError) as info:
-        validate(data, "hypothesis.toml")
+        validate(data, "invalid.toml")
     msg = str(info.value)
     assert _written(path) in msg, (path, value, msg)
     assert "Traceback" not in msg
@@ -171,11 +175,5 @@ def test_one_invalid_value_in_a_sweep_is_refused_naming_it(case):
 
 def test_every_candidate_is_refused_exhaustively():
     """The same property over every candidate (the random test above samples them)."""
-    for path, table, value in CANDIDATES:
-        data = copy.deepcopy(BASE)
-        if table is not None:
-            data[path[0]] = dict(table)
-        _set(data, path, value)
-        with pytest.raises(ScenarioError) as info:
-            validate(data, "exhaustive.toml")
-        assert _written(path) in str(info.value), (path, value, str(info.value))
+    for case in CANDIDATES:
+        _assert_refused(case)
