@@ -66,10 +66,11 @@ def prepare_out(sweep: Sweep, out: Path, resume: bool, overwrite: bool = False,
             raise SweepError(f"{man} is unreadable; remove it (the chunks are checked on their "
                              "own) or use another --out") from None
         if old.get("fingerprint") != fp:
-            version = old.get("ptauv_version", "an older ptauv")
+            version = old.get("ptauv_version", "0.1.0 or older")
             raise SweepError(f"{out} holds results of a different sweep (fingerprint "
                              f"{old.get('fingerprint')} written by ptauv {version}, this sweep "
-                             f"is {fp}); use another --out, or --overwrite to replace them")
+                             f"is {fp} with ptauv {_version()}); use another --out, or "
+                             "--overwrite to replace them")
     chunks = sorted((out / CHUNK_DIR).glob("chunk-*.parquet")) if out.is_dir() else []
     if chunks:
         bad = []
