@@ -11,7 +11,6 @@ cache, so a second invocation does not compile the closed loop again.
 from __future__ import annotations
 
 import contextlib
-import sys
 import tempfile
 import traceback
 from collections.abc import Iterator
@@ -268,4 +267,3 @@ def main() -> None:  # pragma: no cover
 
 if __name__ == "__main__":  # pragma: no cover
     main()
-    sys.exit(0)

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
 from .. import __version__
 from ..blocks import stack, unstack
@@ -179,12 +180,8 @@ def sweep_from_dict(raw: dict[str, Any], source: str = "<dict>",
             raise SweepError(str(exc)) from None
     try:
         spec = SweepFile.model_validate(raw)
-    except Exception as exc:
-        from pydantic import ValidationError
-
-        if isinstance(exc, ValidationError):
-            raise SweepError(format_errors(exc, source)) from None
-        raise
+    except ValidationError as exc:
+        raise SweepError(format_errors(exc, source)) from None
     try:
         base = load_base(spec.base, where)
     except ScenarioError as exc:
