@@ -98,12 +98,12 @@ def _pin() -> None:
 
 def _plan_run(spec: object, out: Path) -> None:
     """Print what a run will compute and write; refuse what would not fit."""
-    from .outputs import check_budget, human
+    from .outputs import check_budget, human, log_bytes, logged_instants
 
     cfg = spec.config  # type: ignore[attr-defined]
-    n_logs = cfg.n_steps // cfg.log_every + 1
-    memory = 2 * n_logs * 16 * 5 * 8.0
-    disk = n_logs * 16 * 5 * (8 + 19) + 2e6
+    n_logs = logged_instants(cfg)
+    memory = 2 * log_bytes(cfg)
+    disk = log_bytes(cfg) * (8 + 19) / 8 + 2e6  # NetCDF (8 B per value) + CSV (19 B)
     console.print(f"plan: {cfg.n_steps:,} RK4 steps, {n_logs:,} logged instants, about "
                   f"{human(disk)} of results", highlight=False)
     check_budget(f"this run ({cfg.n_steps:,} steps logged every {cfg.log_interval} s)", memory,

@@ -116,6 +116,21 @@ def human(n: float) -> str:
     return f"{n:.1f} TB"
 
 
+LOGGED_VARIABLES = 16
+"""Variables a run logs (η, ν, the inputs, disturbances and controller internals), counted
+generously for the size estimates."""
+
+
+def logged_instants(cfg: object) -> int:
+    """Instants a run with this :class:`~ptauv.sim.SimConfig` logs (t = 0 included)."""
+    return cfg.n_steps // cfg.log_every + 1  # type: ignore[attr-defined]
+
+
+def log_bytes(cfg: object) -> float:
+    """In-memory size of one run's logs [bytes]: instants × variables × 5 components × 8."""
+    return logged_instants(cfg) * LOGGED_VARIABLES * 5 * 8.0
+
+
 def check_budget(what: str, memory: float, disk: float, out: Path) -> None:
     """Refuse a job whose results would not fit in memory or on disk, with the numbers."""
     mem = available_memory()

@@ -163,8 +163,7 @@ def write_provenance_of(sweep: Sweep, out: Path, start: str) -> None:
     """provenance.json of a sweep directory (written last)."""
     from ..outputs import write_provenance
 
-    inputs = ([sweep.source] if Path(sweep.source).is_file() else []) + list(sweep.base.inputs)
-    write_provenance(out, start=start, inputs=inputs, seeds={"seed": sweep.spec.seed},
+    write_provenance(out, start=start, inputs=sweep.inputs, seeds={"seed": sweep.spec.seed},
                      extra={"sweep_fingerprint": sweep.fingerprint()})
 
 
@@ -174,10 +173,10 @@ MAX_CHUNKS = 100_000
 
 def plan(sweep: Sweep) -> dict[str, float]:
     """What a sweep will compute and write: runs, steps, chunks, memory per chunk and disk."""
+    from ..outputs import log_bytes
+
     cfg = sweep.base.config
-    n_logs = cfg.n_steps // cfg.log_every + 1
-    n_vars = 16
-    per_run_log = n_logs * n_vars * 5 * 8.0
+    per_run_log = log_bytes(cfg)
     return {"runs": sweep.n_runs, "steps": float(sweep.n_runs) * cfg.n_steps,
             "chunks": len(sweep.chunks()),
             "chunk_memory": 3 * sweep.batch_size * per_run_log,
@@ -234,9 +233,7 @@ def run_one(sweep: Sweep, run_id: str, out: str | Path, overwrite: bool = False)
     check_dir(target, overwrite=overwrite, extra=[scenario_file.name])
     prepare_dir(target, overwrite=overwrite, extra=[scenario_file.name])
     scenario_file.write_text(spec.to_toml())
-    spec = dataclasses.replace(spec, inputs=(str(scenario_file),
-                                             *([sweep.source] if Path(sweep.source).is_file()
-                                               else [])))
+    spec = dataclasses.replace(spec, inputs=(str(scenario_file), *sweep.inputs))
     return run_and_write(spec, target)
 
 

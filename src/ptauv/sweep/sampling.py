@@ -55,6 +55,12 @@ class Sweep:
     def n_runs(self) -> int:
         return len(self.cells) * self.spec.runs
 
+    @property
+    def inputs(self) -> list[str]:
+        """The files the sweep was read from (the sweep file, then its base's), for
+        provenance."""
+        return ([self.source] if Path(self.source).is_file() else []) + list(self.base.inputs)
+
     def run_id(self, cell: int, sample: int) -> str:
         return f"c{cell:02d}-s{sample:06d}"
 
@@ -85,7 +91,11 @@ class Sweep:
 
     def fingerprint(self) -> str:
         """Identifies the sweep's results: the validated file, every cell's resolved scenario
-        and the ptauv version."""
+        and the ptauv version (computed once per Sweep)."""
+        return self._fingerprint
+
+    @functools.cached_property
+    def _fingerprint(self) -> str:
         blob = json.dumps({"spec": self.spec.model_dump(), "version": __version__,
                            "cells": [c.spec.to_dict() for c in self.cells]}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
