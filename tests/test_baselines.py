@@ -123,7 +123,9 @@ def test_pid_integral_stays_bounded_when_saturated():
 
 def _max_step(ctrl, dt):
     cfg = SimConfig(dt=dt, t_final=8.0, log_interval=dt, control_period=dt)  # held per step
-    ds = simulate(Scenario(controller=ctrl), cfg)
+    # sampled control needs an implementable observer: none (the integral term or the
+    # switching absorbs the disturbance), so only the control law shapes τ_c
+    ds = simulate(Scenario(controller=ctrl, observer=ptauv.NoObserver()), cfg)
     tc = series(ds, "tau_c")
     late = ds.time.values[1:] > 4.0  # on the sliding surface
     return np.max(np.abs(np.diff(tc, axis=0))[late])

@@ -389,6 +389,13 @@ def validate(data: Mapping[str, Any], source: str = "<dict>",
         raise ScenarioError(f"invalid scenario {source}:\n"
                             + _param_line(exc, prefix)) from None
     cfg = built["simulation"]
+    if cfg.control_period is not None and scn.observer.oracle:
+        raise ScenarioError(
+            f"invalid scenario {source}:\n  simulation.control_period = {cfg.control_period!r}: "
+            f"sampled control needs an implementable observer; observer.kind = "
+            f"{scn.observer.kind!r} is an oracle (it needs the true lumped disturbance, which a "
+            "vehicle does not have, so it has no discrete step()). Use observer kind = "
+            "\"levant\", \"ptsmo\", \"ndo\" or \"none\", or remove control_period")
     theta0 = float(np.asarray(scn.eta0)[3])
     if abs(theta0) >= np.radians(cfg.pitch_limit_deg):
         raise ScenarioError(

@@ -6,7 +6,7 @@ from typing import NamedTuple
 
 from jax import Array
 
-from ..model.plant import Trig
+from ..model.plant import J_mul, Trig, trig
 
 
 class Signals(NamedTuple):
@@ -26,3 +26,12 @@ class Signals(NamedTuple):
     ddeta_d: Array
     eta_e: Array
     deta_e: Array
+
+
+def from_state(t: Array, eta: Array, nu: Array, reference: tuple[Array, Array, Array],
+               tr: Trig | None = None) -> Signals:
+    """The signals for time t [s], (η [NED, rad], ν [body]) and the reference
+    (η_d, η̇_d, η̈_d) [η frame]; ``tr``: sin/cos of η's attitude if already computed."""
+    eta_d, deta_d, ddeta_d = reference
+    tr = trig(eta) if tr is None else tr
+    return Signals(t, eta, nu, tr, eta_d, deta_d, ddeta_d, eta - eta_d, J_mul(tr, nu) - deta_d)

@@ -19,6 +19,11 @@ _FORCE_UNITS = ("N", "N", "N", "N·m", "N·m")
 _Z5 = (0.0, 0.0, 0.0, 0.0, 0.0)
 
 
+def saturate(tau_c: Array, tau_max: Any) -> Array:
+    """sat(τ_c) = clip(τ_c, −τ_max, τ_max) per DOF [N, N·m] (body frame)."""
+    return jnp.clip(tau_c, -jnp.asarray(tau_max), jnp.asarray(tau_max))
+
+
 def fault_level(onset: Any, ramp: Any, t: Array) -> Array:
     """Activation in [0, 1] of faults starting at ``onset`` [s] and ramping linearly over
     ``ramp`` [s] (0: a step at onset), elementwise (per DOF or per thruster)."""
@@ -77,8 +82,8 @@ class ActuatorParams:
     fault: FaultSchedule = sub_block(FaultSchedule())
 
     def saturate(self, tau_c: Array) -> Array:
-        """sat(τ_c) = clip(τ_c, −τ_max, τ_max)."""
-        return jnp.clip(tau_c, -jnp.asarray(self.tau_max), jnp.asarray(self.tau_max))
+        """sat(τ_c) = clip(τ_c, −τ_max, τ_max) (:func:`saturate`)."""
+        return saturate(tau_c, self.tau_max)
 
     def to_dict(self) -> dict[str, Any]:
         return to_plain(self)

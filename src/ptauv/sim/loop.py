@@ -28,6 +28,7 @@ from ..blocks import (
     DOF_NAMES,
     ParameterError,
     config_block,
+    option,
     param,
     pytree_block,
     sub_block,
@@ -35,8 +36,10 @@ from ..blocks import (
 )
 from ..control.base import Controller, Observer
 from ..control.controllers.smc import PTSlidingMode
+from ..control.discrete import Command, DiscreteController, DiscreteState
 from ..control.observers.paper import PaperObserver
-from ..control.signals import Signals
+from ..control.signals import Signals, from_state
+from ..integrate import rk4_step
 from ..model.actuators import ActuatorParams, lumped_disturbance, solve_fault_loop
 from ..model.currents import OceanCurrent, ground_acceleration, ground_velocity
 from ..model.disturbances import Disturbance, SinusoidalDisturbance
@@ -48,7 +51,6 @@ from ..model.sensors import SensorSet
 from ..model.thrusters import ThrusterSystem
 from ..paper import PAPER_ETA0_IC1
 from . import online
-from .integrate import rk4_step
 
 FAIL_NONE, FAIL_NONFINITE, FAIL_PITCH = 0, 1, 2
 FAIL_LABELS = {FAIL_NONE: "ok", FAIL_NONFINITE: "non-finite state", FAIL_PITCH: "pitch limit"}
@@ -154,10 +156,13 @@ class SimConfig:
                            le=1e6)
     log_interval: float = param(0.01, units="s", doc="output decimation (settling-time "
                                 "resolution)", gt=0)
-    control_period: float | None = param(None, units="s", doc="sampled (zero-order-hold) "
-                                         "controller period; absent = continuous-time "
+    control_period: float | None = param(None, units="s", doc="sampled control: the "
+                                         "discrete controller's step() runs every period and "
+                                         "its command is held; absent = continuous-time "
                                          "controller evaluated at every RK4 stage", gt=0,
                                          optional=True)
+    control_delay: bool = option(False, doc="sampled control: apply each command one "
+                                 "control period late (computation delay)")
     pitch_limit_deg: float = param(85.0, units="deg", doc="|θ| at which a run is stopped", gt=0,
                                    lt=90, why="J(η) is singular at |θ| = 90°")
 
@@ -169,6 +174,9 @@ class SimConfig:
                                  f"a divisor of t_final = {self.t_final} s in whole steps of dt")
         if self.control_period is not None:
             self._whole("control_period", self.control_period, self.dt)
+        elif self.control_delay:
+            raise ParameterError("control_delay", True, "false without control_period",
+                                 "the delay is one control period")
 
     @staticmethod
     def _whole(name: str, value: float, dt: float) -> int:
@@ -272,8 +280,7 @@ def signals(scn: Scenario, t: Array, eta: Array, nu: Array) -> Signals:
 
 
 def _signals(t: Array, eta: Array, nu: Array, tr: Any, ref: Any) -> Signals:
-    eta_d, deta_d, ddeta_d = ref
-    return Signals(t, eta, nu, tr, eta_d, deta_d, ddeta_d, eta - eta_d, J_mul(tr, nu) - deta_d)
+    return from_state(t, eta, nu, ref, tr)
 
 
 def initial_state(scn: Scenario) -> LoopState:
@@ -288,13 +295,15 @@ def initial_state(scn: Scenario) -> LoopState:
                      scn.observer.init_state(sig, model), thr)
 
 
-def closed_loop(scn: Scenario, t: Array, X: LoopState,
-                tau_hold: Array | None = None, update: Array | bool = True,
-                vc: Any = (), meas: Any = ()) -> tuple[LoopState, dict[str, Array]]:
+def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any = (),
+                held: Command | None = None) -> tuple[LoopState, dict[str, Array]]:
     """d X / dt and the logged signals at (t, X).
 
-    With ``tau_hold`` (sampled controller) the command applied is the held one unless ``update``
-    is true, in which case the freshly computed command is applied (and returned as ``tau_c``).
+    Continuous-time control (``held`` is ``None``): the controller and the observer are
+    evaluated here and their states have derivatives. Sampled control: ``held`` is the
+    :class:`~ptauv.control.discrete.Command` the discrete controller issued at the last sample;
+    only the plant moves (the controller's and observer's states have zero derivative: they
+    are updated at the samples by :meth:`~ptauv.control.discrete.DiscreteController.step`).
     ``vc``: the ocean current V_c [m/s, NED] over this step (with ``scn.current``); then X.nu is
     the velocity relative to the water, ν_r, and the controller and observer see the velocity
     over ground (:mod:`ptauv.model.currents`). ``meas``: the held measurement (with
@@ -306,6 +315,7 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState,
     model = scn.control_model()
     eta, nu = X.eta, X.nu  # with a current, nu is ν_r
     current = scn.current is not None
+    th = scn.thrusters
     with jax.named_scope("signals"):
         tr, ref, d = _sources(scn, t, eta)
         nu_g = ground_velocity(tr, nu, vc) if current else nu
@@ -313,38 +323,42 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState,
             sig = _signals(t, eta, nu_g, tr, ref)
         else:  # the controller and observer see the measurement
             sig = _signals(t, meas[:5], meas[5:], trig(meas[:5]), ref)
-    tau_max = jnp.asarray(act.tau_max)
-    with jax.named_scope("observer_estimate"):
-        F_known = scn.observer.estimate(X.obs, sig, model)
-    with jax.named_scope("controller_command"):
-        tau_c, outs = scn.controller.command(X.ctrl, sig, model, F_known)
-    if scn.observer.oracle:
-        k, tau_a = act.fault.at(t)
-        if scn.controller.affine_in_estimate:
-            # τ = τ_pre − f_l(τ) = τ_pre + k sat(τ) + τ_a − d  →  closed form per DOF
-            tau_c = solve_fault_loop(tau_c + tau_a - d, k, tau_max)
-        else:
-            tau_c, outs = _solve_oracle_loop(scn, X, sig, F_known, tau_c, outs, d, t)
-    if tau_hold is not None:
-        tau_c = jnp.where(update, tau_c, tau_hold)
-    tau_sat = act.saturate(tau_c)
-    th = scn.thrusters
     thr_logs: dict[str, Array] = {}
+    if held is None:
+        tau_max = jnp.asarray(act.tau_max)
+        with jax.named_scope("observer_estimate"):
+            F_known = scn.observer.estimate(X.obs, sig, model)
+        with jax.named_scope("controller_command"):
+            tau_c, outs = scn.controller.command(X.ctrl, sig, model, F_known)
+        if scn.observer.oracle:
+            k, tau_a = act.fault.at(t)
+            if scn.controller.affine_in_estimate:
+                # τ = τ_pre − f_l(τ) = τ_pre + k sat(τ) + τ_a − d  →  closed form per DOF
+                tau_c = solve_fault_loop(tau_c + tau_a - d, k, tau_max)
+            else:
+                tau_c, outs = _solve_oracle_loop(scn, X, sig, F_known, tau_c, outs, d, t)
+        tau_sat = act.saturate(tau_c)
+        if th is not None:  # allocate the clipped command; τ_alloc replaces sat(τ_c)
+            with jax.named_scope("allocation"):
+                f_cmd, tau_alloc = th.command(tau_sat, t)
+            thr_logs = {"f_cmd": f_cmd, "tau_box": tau_sat, "tau_alloc": tau_alloc}
+            tau_sat = tau_alloc
+    else:  # sampled: the discrete controller's held command
+        tau_c, tau_sat, F_known, outs = held.tau, held.tau_applied, held.F_r, held.outputs
+        if th is not None:
+            f_cmd = held.f
+            thr_logs = {"f_cmd": f_cmd, "tau_box": held.tau_box, "tau_alloc": tau_sat}
     thr_dot: Any = ()
     if th is None:
         f_l = lumped_disturbance(act, tau_sat, d, t)
-    else:  # allocate the clipped command; τ_alloc replaces sat(τ_c) from here on
-        with jax.named_scope("allocation"):
-            f_cmd, tau_alloc = th.command(tau_sat, t)
+    else:  # the thrust the thrusters develop and deliver
         f_dev = X.thr if th.dynamics else f_cmd
         f_act = th.actual(f_dev, t)
         tau_thr = jnp.asarray(th.B) @ f_act
-        thr_logs = {"f_cmd": f_cmd, "f_actual": f_act, "tau_box": tau_sat,
-                    "tau_alloc": tau_alloc, "tau_fault": tau_thr - tau_alloc}
+        thr_logs.update(f_actual=f_act, tau_fault=tau_thr - tau_sat)
         if th.dynamics:
             thr_dot = th.rate(f_cmd, X.thr)
-        tau_sat = tau_alloc
-        f_l = tau_thr - tau_alloc + d
+        f_l = tau_thr - tau_sat + d
     F_r = F_known + f_l if scn.observer.oracle else F_known
     tau_act = tau_sat + f_l
     mvec = veh.mass_vector()
@@ -355,10 +369,14 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState,
         f_l = model_lumped_disturbance(model, tr, nu_g, nud_g, tau_sat)
     elif scn.controller_model is not None:  # the disturbance as the controller's model sees it
         f_l = model_lumped_disturbance(model, tr, nu, nud, tau_sat)
-    with jax.named_scope("controller_rate"):
-        cd = scn.controller.state_derivative(X.ctrl, sig, model, tau_c, tau_sat, F_r, outs)
-    with jax.named_scope("observer_rate"):
-        od = scn.observer.state_derivative(X.obs, sig, model, tau_sat, f_l)
+    if held is None:
+        with jax.named_scope("controller_rate"):
+            cd = scn.controller.state_derivative(X.ctrl, sig, model, tau_c, tau_sat, F_r, outs)
+        with jax.named_scope("observer_rate"):
+            od = scn.observer.state_derivative(X.obs, sig, model, tau_sat, f_l)
+    else:
+        cd = jax.tree_util.tree_map(jnp.zeros_like, X.ctrl)
+        od = jax.tree_util.tree_map(jnp.zeros_like, X.obs)
     dX = LoopState(eta_dot, nud, cd, od, thr_dot)
     logged = {"eta_d": sig.eta_d, "eta_e": sig.eta_e, "tau_c": tau_c, "tau_sat": tau_sat,
               "tau_act": tau_act, "F_r": F_r, "f_l": f_l, "d": d, **outs, **thr_logs}
@@ -367,6 +385,59 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState,
     if scn.sensors is not None:
         logged.update(eta_e=eta - sig.eta_d, eta_meas=meas[:5], nu_meas=meas[5:])
     return dX, logged
+
+
+def discrete_controller(scn: Scenario, cfg: SimConfig) -> DiscreteController:
+    """The :class:`~ptauv.control.discrete.DiscreteController` the sampled simulator runs for
+    ``scn`` with ``cfg.control_period``: the scenario's controller and observer, the controller's
+    model of the vehicle, the actuator limits, the thruster allocation, one internal RK4 step
+    per simulation step (``substeps = control_period / dt``) and ``cfg.control_delay``.
+    Raises :class:`~ptauv.blocks.ParameterError` for an oracle observer."""
+    if cfg.control_period is None:
+        raise ValueError("the scenario's configuration has no control_period (continuous-time "
+                         "control has no discrete controller)")
+    if scn.observer.oracle:
+        raise ParameterError("simulation.control_period", cfg.control_period,
+                             "absent (continuous control) with the oracle observer "
+                             f"'{scn.observer.kind}'",
+                             "sampled control runs the controller's discrete step(), and an "
+                             "oracle observer needs the true lumped disturbance, which a "
+                             "vehicle does not have; use observer kind = \"levant\", "
+                             "\"ptsmo\", \"ndo\" or \"none\"")
+    return DiscreteController(controller=scn.controller, observer=scn.observer,
+                              model=scn.control_model(), tau_max=scn.actuator.tau_max,
+                              thrusters=scn.thrusters, period=cfg.control_period,
+                              substeps=cfg.control_every, delay=cfg.control_delay)
+
+
+def measured(scn: Scenario, X: LoopState, vc: Any = (), meas: Any = ()) -> Array:
+    """What the discrete controller is given at a sample: the held sensor measurement, or (no
+    ``[sensors]``) the true [η, ν] with ν the velocity over ground."""
+    if scn.sensors is not None:
+        return meas
+    nu = ground_velocity(trig(X.eta), X.nu, vc) if scn.current is not None else X.nu
+    return jnp.concatenate([X.eta, nu])
+
+
+def plant_period(scn: Scenario, cfg: SimConfig, x: LoopState, command: Command,
+                 k: Array | int) -> LoopState:
+    """The plant alone over one control period from step k (t = k·dt) with ``command`` held:
+    ``control_period / dt`` RK4 steps of the simulator's own sampled right-hand side. A
+    stand-in for the vehicle when driving a :class:`~ptauv.control.discrete.DiscreteController`
+    from plain Python (``examples/discrete_loop.py``); ``x`` needs only the plant parts
+    (``ctrl = obs = ()``). Still water or a constant current (a Gauss–Markov current evolves
+    with the simulator's step and is refused here). Compile it with ``jax.jit(...,
+    static_argnums=1)``."""
+    if scn.current is not None and scn.current.varies:
+        raise ValueError("plant_period: a Gauss-Markov current is not supported (constant only)")
+    vc = scn.current.initial() if scn.current is not None else ()
+    meas = jnp.zeros(10) if scn.sensors is not None else ()
+
+    def body(i: Any, x_: LoopState) -> LoopState:
+        f = lambda t_, y_: closed_loop(scn, t_, y_, vc=vc, meas=meas, held=command)
+        return rk4_step(f, (k + i) * cfg.dt, x_, cfg.dt)[0]
+
+    return jax.lax.fori_loop(0, cfg.control_every, body, x)
 
 
 def _solve_oracle_loop(scn: Scenario, X: LoopState, sig: Signals, F_known: Array,
@@ -463,31 +534,37 @@ def _run(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None = None,
         dX, o = closed_loop(s_, t, unravel(x), **kw)
         return ravel_pytree(dX)[0], o
 
-    def advance_one(s_: Scenario, k: Array, x: Array, hold: Array, vc: Any, meas: Any
-                    ) -> tuple[Array, Array]:
-        t = k * dt
-        f = lambda t_, x_, **kw: rhs(s_, t_, x_, vc=vc, meas=meas, **kw)
-        if sampled:
-            g = partial(f, tau_hold=hold, update=(k % n_ctrl) == 0)
-            rest = lambda o1: partial(f, tau_hold=o1["tau_c"], update=False)
-        else:
-            g, rest = f, None
-        xn, o1 = rk4_step(g, t, x, dt, rest)
-        return xn, o1["tau_c"]
+    def advance_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any) -> Array:
+        held = hold[0] if sampled else None  # sampled: only the plant moves
+        f = lambda t_, x_: rhs(s_, t_, x_, vc=vc, meas=meas, held=held)
+        return rk4_step(f, k * dt, x, dt)[0]
 
-    def logged_one(s_: Scenario, k: Array, x: Array, hold: Array, vc: Any, meas: Any
+    def logged_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any
                    ) -> dict[str, Array]:
         X = unravel(x)
-        if sampled:
-            _, o = closed_loop(s_, k * dt, X, hold, (k % n_ctrl) == 0, vc=vc, meas=meas)
-        else:
-            _, o = closed_loop(s_, k * dt, X, vc=vc, meas=meas)
+        _, o = closed_loop(s_, k * dt, X, vc=vc, meas=meas,
+                           held=hold[0] if sampled else None)
         return {"eta": X.eta, "nu": X.nu, **o}
 
     def sample_one(s_: Scenario, held: Array, x: Array, k: Array, vc: Any) -> Array:
         X = unravel(x)
         nu = ground_velocity(trig(X.eta), X.nu, vc) if s_.current is not None else X.nu
         return s_.sensors.sample(held, jnp.concatenate([X.eta, nu]), k, dt)
+
+    def control_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any,
+                    first: bool = False) -> tuple[Array, Any]:
+        """Sampled control at step k: the discrete controller's step() on what it measures;
+        its new internal states go into the flat state, its command into the hold."""
+        X = unravel(x)
+        dc = discrete_controller(s_, cfg)
+        y = measured(s_, X, vc, meas)
+        ref = s_.reference(k * dt)
+        if first:
+            cmd, st = dc.start(y, ref, k * dt)
+        else:
+            cmd, st = dc.step(DiscreteState(X.ctrl, X.obs, hold[1]), y, ref, k * dt)
+        xn = ravel_pytree(X._replace(ctrl=st.ctrl, obs=st.obs))[0]
+        return xn, (cmd, st.pending)
 
     def flat_init(s_: Scenario) -> Array:
         return ravel_pytree(initial_state(s_))[0]
@@ -496,6 +573,7 @@ def _run(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None = None,
     logged_at = per_run(logged_one, None, 0, 0, 0, 0)
     has_sensors = one.sensors is not None
     sample = per_run(sample_one, 0, 0, None, 0)
+    control = per_run(control_one, None, 0, 0, 0, 0)
     has_current = one.current is not None
     next_current = per_run(lambda s_, v, k: s_.current.advance(v, k, dt), 0, None)
     update = online.update if not batched else jax.vmap(
@@ -504,30 +582,48 @@ def _run(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None = None,
     tau_max = per_run(lambda s_: jnp.asarray(s_.actuator.tau_max))(scn)
     lead = flat0.shape[:-1]  # () or (runs,)
 
+    def select(keep: Array, new: Any, old: Any) -> Any:
+        """Per run: ``new`` where ``keep`` (shape ``lead``), else ``old`` (pytrees)."""
+        return jax.tree_util.tree_map(
+            lambda n, o: jnp.where(keep.reshape(keep.shape + (1,) * (n.ndim - keep.ndim)), n, o),
+            new, old)
+
     def step(c: Carry, _: None) -> tuple[Carry, None]:
-        meas = sample(scn, c.meas, c.X, c.k, c.vc) if has_sensors else c.meas
-        xn, tau_used = advance(scn, c.k, c.X, c.hold, c.vc, meas)
+        meas = c.meas
+        if has_sensors and not sampled:  # sampled: c.meas is already this step's sample
+            meas = sample(scn, c.meas, c.X, c.k, c.vc)
+        xn = advance(scn, c.k, c.X, c.hold, c.vc, meas)
         all_finite = jnp.isfinite(jnp.max(jnp.abs(xn), axis=-1))  # NaN and inf propagate
         ok = all_finite & (jnp.abs(xn[..., 3]) < pitch_lim)  # xn[3] is θ: η leads the state
         live = c.k < n_steps  # the steps after the horizon (last outer pass) change nothing
         fresh_fail = (c.code == FAIL_NONE) & ~ok & live
         code = jnp.where(fresh_fail, jnp.where(all_finite, FAIL_PITCH, FAIL_NONFINITE), c.code)
         k_fail = jnp.where(fresh_fail, c.k + 1, c.k_fail)
-        keep = ((code == FAIL_NONE) & live)[..., None]
+        keep_run = (code == FAIL_NONE) & live
+        keep = keep_run[..., None]
         x = jnp.where(keep, xn, c.X)
         x_bad = jnp.where(fresh_fail[..., None], xn, c.X_bad)
-        hold = jnp.where(keep, tau_used, c.hold) if sampled else c.hold
         vc = c.vc
         if has_current and one.current.varies:  # exact discrete update, held over the stages
             vc = jnp.where(keep, next_current(scn, c.vc, c.k), c.vc)
+        hold = c.hold
         if has_sensors:
+            if sampled:  # the measurement of step k + 1, for the control update below
+                meas = sample(scn, c.meas, x, c.k + 1, vc)
             meas = jnp.where(keep, meas, c.meas)
+        if sampled:  # the discrete controller's step() at each sample (a real conditional)
+            due = (c.k + 1) % n_ctrl == 0
+            xc, hc = jax.lax.cond(due, lambda: control(scn, c.k + 1, x, hold, vc, meas),
+                                  lambda: (x, hold))
+            x, hold = select(keep_run, (xc, hc), (x, hold))
         return Carry(c.k + 1, x, hold, code, k_fail, x_bad, vc, meas), None
 
     def outer(state: tuple, _: None) -> tuple[tuple, dict[str, Array]]:
         c, acc = state
         k = jnp.minimum(c.k, n_steps)  # the last pass logs the final state at t_final
-        meas = sample(scn, c.meas, c.X, k, c.vc) if has_sensors else c.meas
+        meas = c.meas
+        if has_sensors and not sampled:
+            meas = sample(scn, c.meas, c.X, k, c.vc)
         log = logged_at(scn, k, c.X, c.hold, c.vc, meas)
         if mi is not None:
             masked = (c.code != FAIL_NONE) & (k > c.k_fail)  # as the Dataset masks samples
@@ -538,8 +634,14 @@ def _run(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None = None,
     zero_i = jnp.zeros(lead, dtype=jnp.int64)
     vc0 = per_run(lambda s_: s_.current.initial())(scn) if has_current else ()
     meas0 = jnp.zeros((*lead, 10)) if has_sensors else ()
-    carry0 = Carry(jnp.asarray(0, dtype=jnp.int64), flat0, jnp.zeros((*lead, 5)), zero_i,
-                   zero_i - 1, flat0, vc0, meas0)
+    k0 = jnp.asarray(0, dtype=jnp.int64)
+    hold0: Any = jnp.zeros((*lead, 5))
+    if sampled:  # the first sample at t = 0: its measurement, init() and step()
+        if has_sensors:
+            meas0 = sample(scn, meas0, flat0, k0, vc0)
+        first = per_run(partial(control_one, first=True), None, 0, 0, 0, 0)
+        flat0, hold0 = first(scn, k0, flat0, (), vc0, meas0)
+    carry0 = Carry(k0, flat0, hold0, zero_i, zero_i - 1, flat0, vc0, meas0)
     acc0 = None
     if mi is not None:
         acc0 = online.init() if not batched else jax.vmap(lambda _: online.init())(zero_i)
