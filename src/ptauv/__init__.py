@@ -9,7 +9,7 @@ pydantic.
 
 from . import _config  # noqa: F401  (x64 must be on before any JAX array is created)
 
-__version__ = "0.4.0"
+__version__ = "0.5.0"
 
 from . import registry  # noqa: E402
 from ._config import enable_compilation_cache  # noqa: E402

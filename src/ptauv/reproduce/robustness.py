@@ -8,7 +8,8 @@ faults and disturbance otherwise):
 
 - noise: no sensors, then the default sensor set (docs/sensors_ocean.md) with every σ × 1, 3, 10,
   control at 100 Hz;
-- control rate: 1000, 100, 50, 20, 10 Hz (zero-order hold; true state);
+- control rate: 1000, 100, 50, 20, 10 Hz (the discrete-time controller, `docs/discrete.md`;
+  true state);
 - current: a constant 0.3 m/s cross current (east), control at 100 Hz, true state.
 
 It runs as one comparison (``ptauv.compare``: one scenario per observer × condition, the
@@ -175,10 +176,10 @@ def write_report(rows: pd.DataFrame, out: Path, t_final: float) -> None:
     L = ["# Robustness of the predefined-time claims\n",
          f"Case 1 from IC1 (paper faults and disturbance), {t_final:g} s, tolerance max(1 cm or "
          "0.005 rad, 3σ of the measurement). Noise: the default sensor set "
-         "(docs/sensors_ocean.md) with every σ scaled, control at 100 Hz; rate: zero-order-hold "
-         "control on the true state; current: 0.3 m/s east, 100 Hz, true state. `x` on a "
-         "curve: not settled within the horizon. Runs: `compare/` (a `ptauv compare` "
-         "directory).\n",
+         "(docs/sensors_ocean.md) with every σ scaled, control at 100 Hz; rate: the "
+         "discrete-time controller (docs/discrete.md) on the true state; current: 0.3 m/s "
+         "east, 100 Hz, true state. `x` on a curve: not settled within the horizon. Runs: "
+         "`compare/` (a `ptauv compare` directory).\n",
          "## Where each predefined-time claim stops holding\n",
          "| controller | observer | bound [s] | noise: first level not within bound | rate: "
          "highest rate [Hz] not within bound | current 0.3 m/s |",
