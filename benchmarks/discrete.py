@@ -39,7 +39,7 @@ def main() -> None:
         jax.block_until_ready(step(dc, st, y, ref, 0.02))
         n = 500
 
-        def calls() -> None:
+        def calls(dc=dc, st=st, y=y, ref=ref, n=n) -> None:
             s = st
             for i in range(n):
                 c, s = step(dc, s, y, ref, i * 0.02)
@@ -53,7 +53,7 @@ def main() -> None:
         t0 = time.perf_counter()
         jax.block_until_ready(run(scn, cfg).final.eta)
         first = time.perf_counter() - t0
-        sec = best(lambda: jax.block_until_ready(run(scn, cfg).final.eta), 3)
+        sec = best(lambda cfg=cfg: jax.block_until_ready(run(scn, cfg).final.eta), 3)
         print(f"simulator, {label}: {sec / cfg.n_steps * 1e6:.1f} µs per RK4 step "
               f"(first call incl. compile {first:.1f} s)")
     np.testing.assert_equal(run(scn, ptauv.SimConfig(t_final=0.1)).final.eta.dtype, np.float64)

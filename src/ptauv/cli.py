@@ -57,7 +57,8 @@ def _anticipated() -> tuple[type[BaseException], ...]:
     from .scenario import ScenarioError
     from .sweep.spec import SweepError
 
-    return (ScenarioError, SweepError, OutputError, RegistryError, ThrusterError)
+    return (ScenarioError, SweepError, OutputError, RegistryError, ThrusterError)  # FalsifyError
+    # and CompareError are SweepErrors
 
 
 @contextlib.contextmanager
@@ -308,6 +309,35 @@ def compare_cmd(
                                 log=console.print)
         del agg_table
         console.print(f"table: {out}/table.md; report: {out}/report.md")
+
+
+@app.command("falsify")
+def falsify_cmd(
+    falsify_file: Annotated[Path, typer.Argument(help="falsification TOML file")],
+    out: OutOpt = Path("out/falsify"),
+    figures: Annotated[bool, typer.Option(help="write the figures")] = True,
+    overwrite: OverwriteOpt = False,
+) -> None:
+    """Search for the worst case of a predefined-time claim (gradient ascent through the
+    simulator, then CMA-ES) and compare it with a Monte Carlo sweep of the same cost."""
+    with _guard(out):
+        from .falsify import load_falsify, run_falsify
+        from .outputs import check_dir
+
+        fz = load_falsify(falsify_file)
+        check_dir(out, overwrite=overwrite, extra=("worst.toml", "worst", "history.csv",
+                                                   "falsify.json"))
+        dims = ", ".join(d.name for d in fz.dims)
+        console.print(f"falsify {fz.spec.name}: {fz.spec.objective.kind} over {len(fz.dims)} "
+                      f"coordinates ({dims}); budget {fz.spec.budget} simulations, batch "
+                      f"{fz.spec.batch}", highlight=False)
+        s = run_falsify(fz, out, overwrite=overwrite, figures=figures, log=console.print)
+        b = s["search_best"]["objective"] if s["search_best"] else float("nan")
+        console.print(f"search worst {b:.6g}, Monte Carlo worst "
+                      f"{s['monte_carlo_best']['objective']:.6g}; "
+                      + ("claim FALSIFIED; " if s["falsified"] else "")
+                      + f"worst case: {out}/worst.toml; report: {out}/report.md",
+                      highlight=False)
 
 
 @app.command("thrusters")

@@ -2,10 +2,11 @@
 
 Classical fixed-step RK4 over the whole closed-loop state (plant η, ν plus the controller's and
 the observer's own states), the controller evaluated at every RK4 stage (continuous-time
-controller, the paper's setting) or, with ``SimConfig.control_period``, sampled and held
-(zero-order hold) over each control period. Time advances in ``jax.lax.scan``; batches run under
-``jax.vmap``; one compilation per structure (the types and static options of the scenario's
-blocks, and the :class:`SimConfig`).
+controller, the paper's setting) or, with ``SimConfig.control_period``, the discrete-time
+controller (:mod:`ptauv.control.discrete`): its ``step()`` at each sample, the command held
+(zero-order hold) and only the plant integrated between samples. Time advances in
+``jax.lax.scan``; batches run under ``jax.vmap``; one compilation per structure (the types and
+static options of the scenario's blocks, and the :class:`SimConfig`).
 
 A run stops (freezes its state) at the first step whose state is non-finite or whose pitch reaches
 ``pitch_limit_deg``; the :class:`SimResult` records the step, the reason and the component.
@@ -488,7 +489,7 @@ def failure_quantity(code: int, index: int, cfg: SimConfig, labels: list[str]) -
 
 def _run(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None = None,
          keep_logs: bool = True, axes: tuple[int | None, ...] | None = None,
-         size: int | None = None) -> SimResult:
+         size: int | None = None, remat: bool = False) -> SimResult:
     """Simulate one scenario, or a batch (pure; jit it).
 
     ``axes`` (static): ``None`` for one run; for a batch, one entry per leaf of ``scn``
@@ -507,6 +508,10 @@ def _run(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None = None,
     options: the outer loop logs first and then steps, one extra time with the steps switched
     off, so the final sample needs no copy of its own (compile and trace time scale with the
     number of copies).
+
+    ``remat`` (static): wrap each RK4 step in ``jax.checkpoint``, so reverse-mode
+    differentiation stores one carry per step and recomputes the stages instead of storing
+    every stage's intermediates (:mod:`ptauv.falsify`); the forward program is the same.
     """
     dt = cfg.dt
     n_ctrl = cfg.control_every
@@ -628,7 +633,8 @@ def _run(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None = None,
         if mi is not None:
             masked = (c.code != FAIL_NONE) & (k > c.k_fail)  # as the Dataset masks samples
             acc = update(acc, k * dt, log, masked, tau_max, mi)
-        c, _ = jax.lax.scan(step, c, None, length=cfg.log_every)
+        c, _ = jax.lax.scan(jax.checkpoint(step) if remat else step, c, None,
+                            length=cfg.log_every)
         return (c, acc), (log if keep_logs else {})
 
     zero_i = jnp.zeros(lead, dtype=jnp.int64)
