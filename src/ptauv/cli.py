@@ -340,6 +340,32 @@ def falsify_cmd(
                       highlight=False)
 
 
+@app.command("tune")
+def tune_cmd(
+    tune_file: Annotated[Path, typer.Argument(help="tuning TOML file")],
+    out: OutOpt = Path("out/tune"),
+    figures: Annotated[bool, typer.Option(help="write the figures")] = True,
+    overwrite: OverwriteOpt = False,
+) -> None:
+    """Tune a predefined-time controller's gains by gradient descent through the simulator
+    (T_c kept), on training scenarios; validate on held-out ones; write the tuned preset."""
+    with _guard(out):
+        from .outputs import check_dir
+        from .tune import load_tune, run_tune
+
+        tn = load_tune(tune_file)
+        check_dir(out, overwrite=overwrite, extra=("preset.toml", "history.csv", "tune.json"))
+        sp = tn.spec
+        console.print(f"tune {sp.name}: {tn.sweep.base.scenario.controller.kind} gains "
+                      f"{', '.join(tn.names)}; {sp.train} training + {sp.held_out} held-out "
+                      f"scenarios, {sp.steps} steps", highlight=False)
+        s = run_tune(tn, out, overwrite=overwrite, figures=figures, log=console.print)
+        held = {r["gains"]: r["cost"] for r in s["table"] if r["set"] == "held_out"}
+        console.print(f"held-out cost {held['paper']:.4g} (paper gains) → {held['tuned']:.4g} "
+                      f"(tuned); preset: {out}/preset.toml; report: {out}/report.md",
+                      highlight=False)
+
+
 @app.command("thrusters")
 def thrusters_cmd(
     layout: Annotated[str, typer.Argument(help="shipped layout name (auv8) or layout TOML file")],

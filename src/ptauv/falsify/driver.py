@@ -239,11 +239,19 @@ def _report(fz: Falsification, s: dict[str, Any]) -> str:
              f"Base `{s['base']}`; objective **{kind}**"
              + (f", scored for t ≥ {s['window_start_s']:g} s" if kind != "peak_input" else "")
              + f"; budget {s['budget']} simulations, batch {s['batch']}.", "",
-             "| method | cost [simulations] | best " + kind + " |", "|---|---|---|"]
+             "| method | cost [simulations] | best " + kind
+             + (" ρ | max \\|e_i\\|/tol_i after the bound (ρ + 1) |" if kind == "robustness"
+                else " |"),
+             "|---|---|---|" + ("---|" if kind == "robustness" else "")]
+
+    def cells(r: dict[str, Any]) -> str:
+        v = r["objective"]
+        return f"{v:.6g} |" + (f" {v + 1:.3e} |" if kind == "robustness" else "")
+
     if b is not None:
         lines.append(f"| search (gradient + CMA-ES) | {s['search_cost_simulations']:.0f} | "
-                     f"{b['objective']:.6g} |")
-    lines.append(f"| Monte Carlo (uniform) | {s['monte_carlo_runs']} | {m['objective']:.6g} |")
+                     + cells(b))
+    lines.append(f"| Monte Carlo (uniform) | {s['monte_carlo_runs']} | " + cells(m))
     lines.append("")
     if b is not None:
         diff = b["objective"] - m["objective"]

@@ -1,0 +1,108 @@
+"""Gain tuning (``ptauv tune``): it lowers the held-out cost, keeps T_c and the constraints, writes
+a runnable preset; the reparametrisation holds the constraints for any θ; file validation."""
+
+import json
+import textwrap
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from ptauv.cli import app
+from ptauv.control import PTBackstepping, PTSlidingMode
+from ptauv.scenario import load_scenario
+from ptauv.tune import GAINS, TuneError, cost_terms, gains_of, tune_from_dict
+
+
+def _files(tmp_path):
+    (tmp_path / "base.toml").write_text('name = "b"\nbase = "case1_ic1_tc15"\n'
+                                        '[observer]\nkind = "ndo"\n')
+    f = tmp_path / "t.toml"
+    f.write_text(textwrap.dedent("""\
+        name = "t"
+        base = "base.toml"
+        seed = 4
+        t_final = 4.0
+        log_interval = 0.05
+        train = 3
+        held_out = 3
+        steps = 6
+        learning_rate = 0.1
+        [sample.initial]
+        kind = "box"
+        half_width = [0.3, 0.3, 0.05, 0.1, 0.1]
+        """))
+    return f
+
+
+def test_tune_lowers_the_held_out_cost_and_keeps_the_bound(tmp_path):
+    f = _files(tmp_path)
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["tune", str(f), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    s = json.loads((out / "tune.json").read_text())
+    held = {row["gains"]: row for row in s["table"] if row["set"] == "held_out"}
+    train = {row["gains"]: row for row in s["table"] if row["set"] == "train"}
+    assert held["tuned"]["cost"] < held["paper"]["cost"]
+    assert train["tuned"]["cost"] < train["paper"]["cost"]
+    g = s["gains_tuned"]
+    assert g["T_s"] + g["T_f"] == pytest.approx(15.0, abs=1e-12)
+    assert 0 < g["p1"] < 1 and 0 < g["p2"] < 1 and g["C1"] > 0 and g["k_chi"] >= 0
+    assert s["bound_s"]["tuned"] == pytest.approx(s["bound_s"]["paper"], abs=1e-12)
+    preset = load_scenario(out / "preset.toml")  # validated like any scenario file
+    assert float(preset.scenario.controller.C1) == pytest.approx(g["C1"], rel=1e-12)
+    assert preset.scenario.observer.kind == "ndo"
+    for name in ("table.md", "table.csv", "history.csv", "report.md", "figures/cost.png",
+                 "provenance.json"):
+        assert (out / name).is_file(), name
+    assert "lower the held-out cost" in (out / "report.md").read_text()
+
+
+@pytest.mark.parametrize("theta", [-50.0, -3.0, 0.0, 3.0, 50.0])
+def test_reparametrisation_keeps_the_constraints(theta):
+    smc = PTSlidingMode()
+    g = gains_of(smc, tuple(GAINS["smc"]), jnp.full(5, theta))
+    assert float(g["T_s"] + g["T_f"]) == pytest.approx(smc.bound(), abs=1e-12)
+    assert 0 < float(g["T_s"]) < smc.bound() and 0 < float(g["T_f"])
+    assert 0 < float(g["p1"]) < 1 and 0 < float(g["p2"]) < 1
+    assert float(g["C1"]) >= 0 and float(g["k_chi"]) >= 0
+    b = gains_of(PTBackstepping(), tuple(GAINS["backstepping"]), jnp.full(4, theta))
+    assert float(b["c2"]) >= 1.0 and float(b["c1"]) >= 0 and float(b["T1"]) >= 0
+    assert 0 < float(b["p1"]) < 1
+
+
+def test_reparametrisation_starts_at_the_given_gains():
+    from ptauv.tune import GAINS as G
+
+    smc = PTSlidingMode()
+    th0 = np.array([G["smc"][n][1](smc) for n in G["smc"]])
+    g = gains_of(smc, tuple(G["smc"]), jnp.asarray(th0))
+    for k in ("T_s", "T_f", "C1", "p1", "p2", "k_chi"):
+        assert float(g[k]) == pytest.approx(float(getattr(smc, k)), rel=1e-12)
+
+
+def test_cost_terms_in_closed_form():
+    t = np.arange(5) * 0.5
+    e = np.zeros((5, 5))
+    e[:, 0] = 0.01  # one tolerance in x throughout
+    tau = np.zeros((5, 5))
+    tau[2, 1] = 200.0  # 2 × τ_max in sway at one instant
+    terms = cost_terms(t, e, tau, np.full(5, 0.01), np.full(5, 100.0), 0.05, False)
+    assert float(terms["itae"]) == pytest.approx(np.sum(t) * 0.5)
+    assert float(terms["energy"]) == pytest.approx(1.0 * 0.5)  # sat → 1, squared, × h
+    assert float(terms["saturation"]) == pytest.approx(1 / 5)
+    assert float(terms["chattering"]) == pytest.approx(4.0)  # up 2, down 2
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"steps": 0}, "steps"),
+    ({"tune": ["c1"]}, "not a gain of the smc controller"),
+    ({"base": "case1_ic1_pd"}, "cannot be tuned"),
+    ({"train": 3, "cost": {"energy": -1.0}}, "cost.energy"),
+    ({"extra": 1}, "extra: unknown key"),
+])
+def test_invalid_files_name_the_field(change, message):
+    raw = {"base": "case1_ic1_tc15", "t_final": 2.0, **change}
+    with pytest.raises(TuneError, match=message):
+        tune_from_dict(raw, "bad.toml")
