@@ -81,8 +81,11 @@ def search(fz: Falsification, log: Callable[[str], None] = print) -> dict[str, A
                 timing["compile_gradient_s"] = dt
             else:
                 t_grad.append(dt)
-                ratio = float(np.median(t_grad)) / t_fwd
+                measured = float(np.median(t_grad)) / t_fwd
+                ratio = measured if spec.gradient.cost == "measured" else float(
+                    spec.gradient.cost)
                 n_iter = max(2, int(grad_budget // (S * ratio)))
+                timing["gradient_cost_measured"] = measured
             grad_rows += _rows("gradient", it, P, exact, smooth, math.nan, prob)
             updates, state = opt.update(-g, state, P)
             P = np.clip(np.asarray(optax.apply_updates(P, updates)), 0.0, 1.0)
@@ -270,7 +273,10 @@ def _report(fz: Falsification, s: dict[str, Any]) -> str:
     for d in s["searched"]:
         lines.append(f"| {d['name']} | {d['low']:g} | {d['high']:g} | {w[d['name']]:.6g} |")
     t = s["timing"]
-    lines += ["", f"Gradient cost: {s['gradient_cost_ratio']:.3g} simulations per gradient. "
+    how = ("measured" if fz.spec.gradient.cost == "measured" else
+           f"as set in the file; measured here: {t.get('gradient_cost_measured', math.nan):.3g}")
+    lines += ["", f"Gradient cost: {s['gradient_cost_ratio']:.3g} simulations per gradient "
+              f"({how}). "
               f"Throughput: {t['simulations_per_s']:.3g} simulations/s, "
               f"{t.get('gradients_per_s', math.nan):.3g} gradients/s (batch {s['batch']}); "
               f"compile {t['compile_forward_s']:.1f} s forward, "

@@ -97,6 +97,17 @@ class GradientSection(_Strict):
     share: float = Field(0.5, ge=0, le=1, allow_inf_nan=False,
                          description="fraction of the budget spent on the gradient search "
                          "(the rest: CMA-ES)")
+    cost: float | Literal["measured"] = Field(
+        "measured", description="simulations one gradient counts as: measured on this machine "
+        "(the run then depends on timing), or a number (e.g. the report's measured value) for a "
+        "reproducible run")
+
+    @model_validator(mode="after")
+    def _cost(self) -> GradientSection:
+        if self.cost != "measured" and not (1.0 <= float(self.cost) <= 1000.0):
+            raise ValueError(f"cost = {self.cost}: must be \"measured\" or a number of "
+                             "simulations in [1, 1000]")
+        return self
 
 
 class CMAESSection(_Strict):
