@@ -180,6 +180,14 @@ def test_objective_exact_and_smoothed():
     e[2, 1] = 0.0
     e[0, 0] = 1.0  # outside the window: not scored
     assert float(objective("robustness", e, e, scored, tol, np.ones(5), 50.0)[0]) == -1.0
+    tau = np.zeros((4, 5))
+    tau[0, 3] = 120.0  # 2.4 × τ_max = 50 N·m in pitch, outside the window: still counted
+    peak, _ = objective("peak_input", e, tau, scored, tol, np.full(5, 50.0), 50.0)
+    assert float(peak) == pytest.approx(2.4)
+    e = np.zeros((4, 5))
+    e[1:, 0] = 0.02  # 2 tolerances in x over the whole window
+    rms, rms_s = objective("residual", e, tau, scored, tol, np.ones(5), 50.0)
+    assert float(rms) == pytest.approx(2.0) and float(rms_s) == float(rms)
 
 
 @pytest.mark.parametrize("change, message", [

@@ -53,6 +53,9 @@ def test_tune_lowers_the_held_out_cost_and_keeps_the_bound(tmp_path):
     preset = load_scenario(out / "preset.toml")  # validated like any scenario file
     assert float(preset.scenario.controller.C1) == pytest.approx(g["C1"], rel=1e-12)
     assert preset.scenario.observer.kind == "ndo"
+    assert "observer.k1" in s["tuned"]  # an implementable observer's gains are tuned too
+    assert float(preset.scenario.observer.k1) == pytest.approx(g["observer.k1"], rel=1e-12)
+    assert g["observer.k1"] > 0
     for name in ("table.md", "table.csv", "history.csv", "report.md", "figures/cost.png",
                  "provenance.json"):
         assert (out / name).is_file(), name
@@ -101,6 +104,8 @@ def test_cost_terms_in_closed_form():
     ({"base": "case1_ic1_pd"}, "cannot be tuned"),
     ({"train": 3, "cost": {"energy": -1.0}}, "cost.energy"),
     ({"extra": 1}, "extra: unknown key"),
+    ({"tune": ["observer.k1"]}, "the oracle observer 'paper' has no tunable gains"),
+    ({"tune": []}, "nothing to tune"),
 ])
 def test_invalid_files_name_the_field(change, message):
     raw = {"base": "case1_ic1_tc15", "t_final": 2.0, **change}

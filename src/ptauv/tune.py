@@ -4,9 +4,10 @@ differentiable simulator, over a training set of scenarios, validated on a held-
 
 The user's predefined bound stays fixed: for the sliding-mode controller T_c = T_s + T_f is kept
 and the split T_s/T_c tuned, with C1, p1, p2 and k_χ; for backstepping c1, c2, T1 and p1 with
-T_c1 fixed. Constraints hold by construction (reparametrisation): positive gains are exp(θ),
+T_c1 fixed; with an implementable observer (ndo, ptsmo, levant) also its gains. Constraints hold
+by construction (reparametrisation): positive gains are exp(θ),
 exponents in (0, 1) and the split are logistic (kept within [0.001, 0.999]), backstepping's
-c2 = 1 + exp(θ) (its proof needs c2 > 1). Observer gains are not tuned. (Not to be confused with
+c2 = 1 + exp(θ) (its proof needs c2 > 1). (Not to be confused with
 :mod:`ptauv.tuning`, the bandwidth matching of the comparison baselines.)
 
 Cost per run (each term on the log grid, rectangle rule with step h = log_interval):
@@ -27,7 +28,7 @@ import math
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -69,8 +70,9 @@ class TuneFile(_Strict):
     held_out: int = Field(8, ge=1, le=4096, description="held-out scenarios (the next samples)")
     steps: int = Field(30, ge=1, le=10_000, description="Adam iterations")
     learning_rate: float = Field(0.05, gt=0, le=1, allow_inf_nan=False)
-    tune: list[Literal["split", "C1", "p1", "p2", "k_chi", "c1", "c2", "T1"]] | None = Field(
-        None, description="the gains to tune (default: all of the controller's)")
+    tune: list[str] | None = Field(
+        None, description="the gains to tune (default: all of the controller's and, with an "
+        "implementable observer, the observer's as observer.NAME)")
     cost: CostSection = CostSection()
     sample: SampleSection = SampleSection()
 
@@ -114,12 +116,36 @@ GAINS: dict[str, dict[str, tuple[Callable[[Any, Any], Any], Callable[[Any], floa
 """Per controller kind, per tunable gain: θ → value (the constraint by construction) and the
 starting θ from a controller's gains."""
 
+_EXP = (lambda th, o, n: jnp.exp(th), lambda o, n: math.log(float(getattr(o, n))))
+_UNIT = (lambda th, o, n: _unit(th), lambda o, n: _unit_inv(float(getattr(o, n))))
+OBSERVER_GAINS: dict[str, dict[str, tuple[Any, Any]]] = {
+    "ndo": {"k1": _EXP},
+    "ptsmo": {"k_o": _EXP, "p_o": _UNIT, "T_o": _EXP, "L_o": _EXP},
+    "levant": {"L": _EXP},
+}
+"""Tunable gains of the implementable observers (``observer.NAME`` in a tuning file): positive
+gains exp(θ), exponents logistic. The oracle's gains have no effect and are not tunable."""
 
-def gains_of(controller: Any, names: tuple[str, ...], theta: Any) -> dict[str, Any]:
-    """The controller fields for parameters θ (one per name)."""
+
+def tunable(controller: Any, observer: Any) -> tuple[str, ...]:
+    """Every gain ``ptauv tune`` can tune for this pair."""
+    names = list(GAINS.get(controller.kind, {}))
+    if observer is not None and not observer.oracle:
+        names += [f"observer.{n}" for n in OBSERVER_GAINS.get(observer.kind, {})]
+    return tuple(names)
+
+
+def gains_of(controller: Any, names: tuple[str, ...], theta: Any,
+             observer: Any = None) -> dict[str, Any]:
+    """The block fields for parameters θ (one per name): controller fields by name, observer
+    fields as ``observer.NAME``."""
     table = GAINS[controller.kind]
     out: dict[str, Any] = {}
     for j, n in enumerate(names):
+        if n.startswith("observer."):
+            f = n.split(".", 1)[1]
+            out[n] = OBSERVER_GAINS[observer.kind][f][0](theta[j], observer, f)
+            continue
         v = table[n][0](theta[j], controller)
         if n == "split":  # T_s + T_f = T_c, the user's bound, kept exactly
             out["T_s"] = v
@@ -127,6 +153,13 @@ def gains_of(controller: Any, names: tuple[str, ...], theta: Any) -> dict[str, A
         else:
             out[n] = v
     return out
+
+
+def split_fields(g: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(controller fields, observer fields) of :func:`gains_of`'s result."""
+    ctrl = {k: v for k, v in g.items() if not k.startswith("observer.")}
+    obs = {k.split(".", 1)[1]: v for k, v in g.items() if k.startswith("observer.")}
+    return ctrl, obs
 
 
 def cost_terms(t: Any, eta_e: Any, tau_c: Any, tol: Any, tau_max: Any, width: float,
@@ -180,18 +213,25 @@ def tune_from_dict(raw: dict[str, Any], source: str = "<dict>",
     except SweepError as exc:
         raise TuneError(str(exc)) from None
     ctrl = sweep.base.scenario.controller
+    obs = sweep.base.scenario.observer
     errors = []
     if ctrl.kind not in GAINS:
         errors.append(f"  base: controller kind = {ctrl.kind!r} cannot be tuned; tunable: "
                       f"{', '.join(GAINS)}")
         names: tuple[str, ...] = ()
     else:
-        allowed = tuple(GAINS[ctrl.kind])
+        allowed = tunable(ctrl, obs)
         names = tuple(spec.tune) if spec.tune is not None else allowed
         bad = [n for n in names if n not in allowed]
         if bad:
+            why = (f" (the oracle observer {obs.kind!r} has no tunable gains: they have no "
+                   "effect)" if obs.oracle and any(n.startswith("observer.") for n in bad)
+                   else "")
             errors.append(f"  tune = {list(spec.tune or [])}: {', '.join(bad)} not a gain of "
-                          f"the {ctrl.kind} controller; allowed: {', '.join(allowed)}")
+                          f"the {ctrl.kind} controller / {obs.kind} observer{why}; allowed: "
+                          f"{', '.join(allowed)}")
+        if not names:
+            errors.append("  tune = []: nothing to tune")
     if sweep.base.scenario.thrusters is not None:
         errors.append("  base: scenarios with [thrusters] cannot be tuned yet (the allocator has "
                       "no reverse-mode derivative)")
@@ -224,6 +264,7 @@ class Objective:
         self.n = int(np.shape(batch.eta0)[0])
         self.axes = (0,) * len(jax.tree_util.tree_leaves(batch))
         self.ctrl0 = base.scenario.controller
+        self.obs0 = base.scenario.observer
         self.tol = effective_tol(base.scenario, base.metrics.tol)
         self.tau_max = np.asarray(base.scenario.actuator.tau_max, dtype=float)
         self.t = jnp.asarray(self.cfg.times)
@@ -232,11 +273,12 @@ class Objective:
         self.exact = jax.jit(lambda th: self._terms(th, False, False))
 
     def _terms(self, theta: Any, smooth: bool, remat: bool) -> tuple[dict[str, Any], Any]:
-        g = gains_of(self.ctrl0, self.tn.names, theta)
-        ctrl = dataclasses.replace(self.batch.controller,
-                                   **{k: jnp.broadcast_to(v, (self.n,)) for k, v in g.items()})
-        res = _run(dataclasses.replace(self.batch, controller=ctrl), self.cfg, None, True,
-                   self.axes, self.n, remat)
+        gc, go = split_fields(gains_of(self.ctrl0, self.tn.names, theta, self.obs0))
+        wide = lambda d: {k: jnp.broadcast_to(v, (self.n,)) for k, v in d.items()}  # noqa: E731
+        batch = dataclasses.replace(
+            self.batch, controller=dataclasses.replace(self.batch.controller, **wide(gc)),
+            observer=dataclasses.replace(self.batch.observer, **wide(go)))
+        res = _run(batch, self.cfg, None, True, self.axes, self.n, remat)
         terms = cost_terms(self.t, res.logs["eta_e"], res.logs["tau_c"], self.tol,
                            self.tau_max, self.tn.spec.cost.saturation_width, smooth)
         return terms, res.fail_code != FAIL_NONE
@@ -259,8 +301,16 @@ class Objective:
 
 
 def theta0(tn: Tuning) -> np.ndarray:
-    c = tn.sweep.base.scenario.controller
-    return np.array([GAINS[c.kind][n][1](c) for n in tn.names])
+    """θ of the base scenario's gains."""
+    c, o = tn.sweep.base.scenario.controller, tn.sweep.base.scenario.observer
+    out = []
+    for n in tn.names:
+        if n.startswith("observer."):
+            f = n.split(".", 1)[1]
+            out.append(OBSERVER_GAINS[o.kind][f][1](o, f))
+        else:
+            out.append(GAINS[c.kind][n][1](c))
+    return np.array(out)
 
 
 def run_tune(tn: Tuning, out: Path, *, overwrite: bool = False, figures: bool = True,
@@ -293,7 +343,7 @@ def run_tune(tn: Tuning, out: Path, *, overwrite: bool = False, figures: bool = 
         t_iter.append(time.perf_counter() - ti)
         row = {"iteration": it, "cost_smooth": j, "failures": int(np.sum(np.asarray(failed)))}
         row.update({k: float(np.mean(np.asarray(v))) for k, v in terms.items()})
-        row.update(gains_of(train.ctrl0, tn.names, jnp.asarray(th)))
+        row.update(gains_of(train.ctrl0, tn.names, jnp.asarray(th), train.obs0))
         hist.append({k: float(v) if not isinstance(v, int) else v for k, v in row.items()})
         if np.isfinite(j) and j < best_j and not np.any(np.asarray(failed)):
             best_j, best_th = j, th.copy()
@@ -313,18 +363,24 @@ def run_tune(tn: Tuning, out: Path, *, overwrite: bool = False, figures: bool = 
     table = pd.DataFrame(rows)
     table.to_csv(out / "table.csv", index=False)
     pd.DataFrame(hist).to_csv(out / "history.csv", index=False)
-    tuned = {k: float(v) for k, v in gains_of(train.ctrl0, tn.names,
-                                               jnp.asarray(best_th)).items()}
+    tuned = {k: float(v) for k, v in gains_of(train.ctrl0, tn.names, jnp.asarray(best_th),
+                                               train.obs0).items()}
     base = tn.sweep.base
-    ctrl = dataclasses.replace(base.scenario.controller, **tuned)
+    gc, go = split_fields(tuned)
+    ctrl = dataclasses.replace(base.scenario.controller, **gc)
+    obs = dataclasses.replace(base.scenario.observer, **go)
     preset = dataclasses.replace(
-        base, name=f"{sp.name}_tuned", scenario=dataclasses.replace(base.scenario,
-                                                                     controller=ctrl),
+        base, name=f"{sp.name}_tuned", scenario=dataclasses.replace(
+            base.scenario, controller=ctrl, observer=obs),
         description=f"{base.name} with gains tuned by ptauv tune {sp.name}")
+
+    def paper_value(k: str) -> float:
+        owner = base.scenario.observer if k.startswith("observer.") else base.scenario.controller
+        return float(np.asarray(getattr(owner, k.split(".", 1)[-1])))
+
     (out / "preset.toml").write_text(preset.to_toml())
     summary = {"name": sp.name, "base": sp.base, "controller": ctrl.kind,
-               "tuned": list(tn.names), "gains_paper": {k: float(np.asarray(getattr(
-                   base.scenario.controller, k))) for k in tuned},
+               "tuned": list(tn.names), "gains_paper": {k: paper_value(k) for k in tuned},
                "gains_tuned": tuned, "bound_s": {"paper": base.scenario.controller.bound(),
                                                  "tuned": ctrl.bound()},
                "table": rows, "wall_s": wall,
