@@ -71,7 +71,7 @@ def test_reparametrisation_keeps_the_constraints(theta):
     assert 0 < float(g["p1"]) < 1 and 0 < float(g["p2"]) < 1
     assert float(g["C1"]) >= 0 and float(g["k_chi"]) >= 0
     b = gains_of(PTBackstepping(), tuple(GAINS["backstepping"]), jnp.full(4, theta))
-    assert float(b["c2"]) >= 1.0 and float(b["c1"]) >= 0 and float(b["T1"]) >= 0
+    assert float(b["c2"]) >= 0 and float(b["c1"]) >= 0 and float(b["T1"]) >= 0
     assert 0 < float(b["p1"]) < 1
 
 
@@ -111,3 +111,22 @@ def test_invalid_files_name_the_field(change, message):
     raw = {"base": "case1_ic1_tc15", "t_final": 2.0, **change}
     with pytest.raises(TuneError, match=message):
         tune_from_dict(raw, "bad.toml")
+
+
+def test_backstepping_tuning_keeps_the_gains_admissible_and_the_bound(tmp_path):
+    """PT backstepping (Case 2, the paper's oracle observer: observer gains are not tunable):
+    c1, c2, T1, p1 tuned from the paper's (c2 = 1); gains stay admissible, √2·T_c1 unchanged."""
+    from ptauv.tune import run_tune
+
+    tn = tune_from_dict({"base": "case2_ic1_tc15", "t_final": 3.0, "log_interval": 0.05,
+                         "train": 2, "held_out": 2, "steps": 4, "learning_rate": 0.2,
+                         "sample": {"initial": {"kind": "box",
+                                                "half_width": [0.2, 0.2, 0.05, 0.05, 0.05]}}},
+                        "bs.toml")
+    assert tn.names == ("c1", "c2", "T1", "p1")
+    s = run_tune(tn, tmp_path / "out", figures=False, log=lambda _: None)
+    g = s["gains_tuned"]
+    assert g["c2"] > 0 and g["c1"] > 0 and g["T1"] > 0 and 0 < g["p1"] < 1
+    assert s["bound_s"]["tuned"] == pytest.approx(s["bound_s"]["paper"], abs=1e-12)
+    train = {r["gains"]: r["cost"] for r in s["table"] if r["set"] == "train"}
+    assert train["tuned"] <= train["paper"]  # the best iterate is kept (the start included)

@@ -6,8 +6,9 @@ The user's predefined bound stays fixed: for the sliding-mode controller T_c = T
 and the split T_s/T_c tuned, with C1, p1, p2 and k_χ; for backstepping c1, c2, T1 and p1 with
 T_c1 fixed; with an implementable observer (ndo, ptsmo, levant) also its gains. Constraints hold
 by construction (reparametrisation): positive gains are exp(θ),
-exponents in (0, 1) and the split are logistic (kept within [0.001, 0.999]), backstepping's
-c2 = 1 + exp(θ) (its proof needs c2 > 1). (Not to be confused with
+exponents in (0, 1) and the split are logistic (kept within [0.001, 0.999]). Backstepping's c2
+is only kept positive: its proof asks c2 > 1, but the paper's own Case 2 uses c2 = 1 (on that
+boundary), so c2 > 1 would exclude the paper's gains. (Not to be confused with
 :mod:`ptauv.tuning`, the bandwidth matching of the comparison baselines.)
 
 Cost per run (each term on the log grid, rectangle rule with step h = log_interval):
@@ -108,7 +109,7 @@ GAINS: dict[str, dict[str, tuple[Callable[[Any, Any], Any], Callable[[Any], floa
     },
     "backstepping": {
         "c1": (lambda th, c: jnp.exp(th), lambda c: math.log(float(c.c1))),
-        "c2": (lambda th, c: 1.0 + jnp.exp(th), lambda c: math.log(float(c.c2) - 1.0)),
+        "c2": (lambda th, c: jnp.exp(th), lambda c: math.log(float(c.c2))),
         "T1": (lambda th, c: jnp.exp(th), lambda c: math.log(float(c.T1))),
         "p1": (lambda th, c: _unit(th), lambda c: _unit_inv(float(c.p1))),
     },
