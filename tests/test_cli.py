@@ -25,7 +25,8 @@ def _check_entry(m):
 
 
 def test_help_everywhere():
-    for args in ([], ["run"], ["reproduce"], ["scenarios"], ["show"], ["sweep"], ["compare"]):
+    for args in ([], ["run"], ["reproduce"], ["scenarios"], ["show"], ["sweep"], ["compare"],
+                 ["thrusters"], ["falsify"], ["tune"]):
         r = runner.invoke(app, args + ["--help"])
         assert r.exit_code == 0, r.output
         assert "Usage" in r.output
