@@ -118,6 +118,7 @@ def _toy_files(tmp_path, budget=160):
         window_start = 1.0
         [gradient]
         learning_rate = 0.5
+        cost = 3.0
         """))
     return f
 
@@ -126,7 +127,8 @@ def test_falsify_finds_the_known_worst_case_and_writes_a_runnable_scenario(tmp_p
     """The still vehicle: e(t) = η(0) − η_d(t), convex in η(0), so the worst ρ over the box is at
     a vertex: max_i max_t max(|low_i − η_d,i|, |high_i − η_d,i|)/tol_i − 1, computed here from
     the reference on the same grid. The search must reach it and be at least as bad as the
-    Monte Carlo sweep of the same cost."""
+    Monte Carlo sweep of the same cost. (The gradient's cost is pinned, so the test does not
+    depend on this machine's timing.)"""
     f = _toy_files(tmp_path)
     out = tmp_path / "out"
     r = CliRunner().invoke(app, ["falsify", str(f), "--out", str(out)])
