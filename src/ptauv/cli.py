@@ -322,11 +322,11 @@ def falsify_cmd(
     simulator, then CMA-ES) and compare it with a Monte Carlo sweep of the same cost."""
     with _guard(out):
         from .falsify import load_falsify, run_falsify
+        from .falsify.driver import NAMES
         from .outputs import check_dir
 
         fz = load_falsify(falsify_file)
-        check_dir(out, overwrite=overwrite, extra=("worst.toml", "worst", "history.csv",
-                                                   "falsify.json"))
+        check_dir(out, overwrite=overwrite, extra=NAMES)
         dims = ", ".join(d.name for d in fz.dims)
         console.print(f"falsify {fz.spec.name}: {fz.spec.objective.kind} over {len(fz.dims)} "
                       f"coordinates ({dims}); budget {fz.spec.budget} simulations, batch "
@@ -351,10 +351,10 @@ def tune_cmd(
     (T_c kept), on training scenarios; validate on held-out ones; write the tuned preset."""
     with _guard(out):
         from .outputs import check_dir
-        from .tune import load_tune, run_tune
+        from .tune import NAMES, load_tune, run_tune
 
         tn = load_tune(tune_file)
-        check_dir(out, overwrite=overwrite, extra=("preset.toml", "history.csv", "tune.json"))
+        check_dir(out, overwrite=overwrite, extra=NAMES)
         sp = tn.spec
         console.print(f"tune {sp.name}: {tn.sweep.base.scenario.controller.kind} gains "
                       f"{', '.join(tn.names)}; {sp.train} training + {sp.held_out} held-out "

@@ -38,9 +38,18 @@ from pydantic import Field, ValidationError
 
 from .sim.loop import FAIL_NONE, _run
 from .sim.metrics import effective_tol
-from .sweep.spec import SampleSection, SweepError, _Strict, format_errors, load_file_plugins
+from .sweep.spec import (
+    SampleSection,
+    SweepError,
+    _Strict,
+    format_errors,
+    load_file_plugins,
+    read_spec_file,
+)
 
 COST_TERMS = ("itae", "energy", "saturation", "chattering")
+NAMES = ("preset.toml", "history.csv", "tune.json")
+"""What ``ptauv tune`` writes besides table.md/csv, report.md, figures/ and provenance.json."""
 
 
 class TuneError(SweepError):
@@ -242,16 +251,8 @@ def tune_from_dict(raw: dict[str, Any], source: str = "<dict>",
 
 
 def load_tune(path: str | Path) -> Tuning:
-    from .scenario import ScenarioError, read_toml
-
     path = Path(path)
-    if not path.is_file():
-        raise TuneError(f"no tuning file '{path}'")
-    try:
-        raw = read_toml(path, "tuning")
-    except ScenarioError as exc:
-        raise TuneError(str(exc)) from None
-    return tune_from_dict(raw, str(path), path.parent)
+    return tune_from_dict(read_spec_file(path, "tuning", TuneError), str(path), path.parent)
 
 
 class Objective:
@@ -325,8 +326,7 @@ def run_tune(tn: Tuning, out: Path, *, overwrite: bool = False, figures: bool = 
     from .outputs import now, prepare_dir, write_provenance
 
     start = now()
-    out = prepare_dir(out, overwrite=overwrite, extra=("preset.toml", "history.csv",
-                                                       "tune.json"))
+    out = prepare_dir(out, overwrite=overwrite, extra=NAMES)
     sp = tn.spec
     train = Objective(tn, tn.sweep.batch(0, range(sp.train)))
     held = Objective(tn, tn.sweep.batch(0, range(sp.train, sp.train + sp.held_out)))

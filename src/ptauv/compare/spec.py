@@ -38,7 +38,6 @@ from ..scenario import (
     load_scenario,
     merge,
     parse_scenario,
-    read_toml,
     validate,
 )
 from ..sweep.sampling import Cell, Sweep, check_sweep
@@ -48,6 +47,7 @@ from ..sweep.spec import (
     SweepFile,
     format_errors,
     load_file_plugins,
+    read_spec_file,
 )
 
 
@@ -268,10 +268,5 @@ def compare_from_dict(raw: dict[str, Any], source: str = "<dict>",
 def load_compare(path: str | Path) -> Comparison:
     """Load and validate a compare file (its presets and files relative to it)."""
     path = Path(path)
-    if not path.is_file():
-        raise CompareError(f"no compare file '{path}'")
-    try:
-        raw = read_toml(path, "compare")
-    except ScenarioError as exc:
-        raise CompareError(str(exc)) from None
-    return compare_from_dict(raw, str(path), path.parent)
+    return compare_from_dict(read_spec_file(path, "compare", CompareError), str(path),
+                             path.parent)

@@ -61,6 +61,20 @@ MAX_SUBSTEP = 1e-3
 """Default internal integration step [s]: ``substeps = ceil(period / MAX_SUBSTEP)``."""
 
 
+def actuate(tau: Array, tau_max: Any, thrusters: ThrusterSystem | None, t: Array
+            ) -> tuple[Array, Array, Any]:
+    """The actuation chain from a commanded τ_c [N, N·m]: (sat(τ_c), what the actuators are
+    expected to deliver, thruster commands f [N]) — sat(τ_c) and ``()`` without thrusters,
+    else the allocation of sat(τ_c) at t: B_alloc f and f. One definition for the
+    continuous-time loop and the discrete controller."""
+    box = saturate(tau, tau_max)
+    if thrusters is None:
+        return box, box, ()
+    with jax.named_scope("allocation"):
+        f, applied = thrusters.command(box, t)
+    return box, applied, f
+
+
 class Command(NamedTuple):
     """What one :meth:`DiscreteController.step` outputs (hold it until the next sample).
 
@@ -153,10 +167,7 @@ class DiscreteController:
         return st._replace(pending=self._actuate(zero.tau, sig.t, zero.F_r, zero.outputs))
 
     def _actuate(self, tau: Array, t: Array, F_r: Array, outputs: dict[str, Array]) -> Command:
-        box = saturate(tau, self.tau_max)
-        if self.thrusters is None:
-            return Command(tau, box, box, (), F_r, outputs)
-        f, applied = self.thrusters.command(box, t)
+        box, applied, f = actuate(tau, self.tau_max, self.thrusters, t)
         return Command(tau, box, applied, f, F_r, outputs)
 
     def _command(self, ctrl: Any, obs: Any, sig: Signals) -> Command:

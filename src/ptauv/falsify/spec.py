@@ -23,6 +23,7 @@ from ..sweep.spec import (
     format_errors,
     load_base,
     load_file_plugins,
+    read_spec_file,
 )
 
 SCHEMA_VERSION = 1
@@ -254,13 +255,6 @@ def falsify_from_dict(raw: dict[str, Any], source: str = "<dict>",
 
 def load_falsify(path: str | Path) -> Falsification:
     """Load and validate a falsification file (its ``base`` may be relative to it)."""
-    from ..scenario import read_toml
-
     path = Path(path)
-    if not path.is_file():
-        raise FalsifyError(f"no falsification file '{path}'")
-    try:
-        raw = read_toml(path, "falsification")
-    except ScenarioError as exc:
-        raise FalsifyError(str(exc)) from None
-    return falsify_from_dict(raw, str(path), path.parent)
+    return falsify_from_dict(read_spec_file(path, "falsification", FalsifyError), str(path),
+                             path.parent)

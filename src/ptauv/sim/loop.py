@@ -37,7 +37,7 @@ from ..blocks import (
 )
 from ..control.base import Controller, Observer
 from ..control.controllers.smc import PTSlidingMode
-from ..control.discrete import Command, DiscreteController, DiscreteState
+from ..control.discrete import Command, DiscreteController, DiscreteState, actuate
 from ..control.observers.paper import PaperObserver
 from ..control.signals import Signals, from_state
 from ..integrate import rk4_step
@@ -338,12 +338,10 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any =
                 tau_c = solve_fault_loop(tau_c + tau_a - d, k, tau_max)
             else:
                 tau_c, outs = _solve_oracle_loop(scn, X, sig, F_known, tau_c, outs, d, t)
-        tau_sat = act.saturate(tau_c)
-        if th is not None:  # allocate the clipped command; τ_alloc replaces sat(τ_c)
-            with jax.named_scope("allocation"):
-                f_cmd, tau_alloc = th.command(tau_sat, t)
-            thr_logs = {"f_cmd": f_cmd, "tau_box": tau_sat, "tau_alloc": tau_alloc}
-            tau_sat = tau_alloc
+        # with thrusters, τ_alloc (the allocation of sat(τ_c)) replaces sat(τ_c) from here on
+        tau_box, tau_sat, f_cmd = actuate(tau_c, act.tau_max, th, t)
+        if th is not None:
+            thr_logs = {"f_cmd": f_cmd, "tau_box": tau_box, "tau_alloc": tau_sat}
     else:  # sampled: the discrete controller's held command
         tau_c, tau_sat, F_known, outs = held.tau, held.tau_applied, held.F_r, held.outputs
         if th is not None:
@@ -411,13 +409,16 @@ def discrete_controller(scn: Scenario, cfg: SimConfig) -> DiscreteController:
                               substeps=cfg.control_every, delay=cfg.control_delay)
 
 
-def measured(scn: Scenario, X: LoopState, vc: Any = (), meas: Any = ()) -> Array:
-    """What the discrete controller is given at a sample: the held sensor measurement, or (no
-    ``[sensors]``) the true [η, ν] with ν the velocity over ground."""
-    if scn.sensors is not None:
-        return meas
+def true_measurement(scn: Scenario, X: LoopState, vc: Any = ()) -> Array:
+    """The true [η, ν] of state X, ν the velocity over ground (ν_r + Rᵀ V_c with a current)."""
     nu = ground_velocity(trig(X.eta), X.nu, vc) if scn.current is not None else X.nu
     return jnp.concatenate([X.eta, nu])
+
+
+def measured(scn: Scenario, X: LoopState, vc: Any = (), meas: Any = ()) -> Array:
+    """What the discrete controller is given at a sample: the held sensor measurement, or (no
+    ``[sensors]``) :func:`true_measurement`."""
+    return meas if scn.sensors is not None else true_measurement(scn, X, vc)
 
 
 def plant_period(scn: Scenario, cfg: SimConfig, x: LoopState, command: Command,
@@ -552,9 +553,7 @@ def _run(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None = None,
         return {"eta": X.eta, "nu": X.nu, **o}
 
     def sample_one(s_: Scenario, held: Array, x: Array, k: Array, vc: Any) -> Array:
-        X = unravel(x)
-        nu = ground_velocity(trig(X.eta), X.nu, vc) if s_.current is not None else X.nu
-        return s_.sensors.sample(held, jnp.concatenate([X.eta, nu]), k, dt)
+        return s_.sensors.sample(held, true_measurement(s_, unravel(x), vc), k, dt)
 
     def control_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any,
                     first: bool = False) -> tuple[Array, Any]:

@@ -32,6 +32,7 @@ from .spec import (
     grid_cells,
     load_base,
     load_file_plugins,
+    read_spec_file,
 )
 
 
@@ -263,13 +264,5 @@ def sweep_from_dict(raw: dict[str, Any], source: str = "<dict>",
 
 def load_sweep(path: str | Path) -> Sweep:
     """Load and validate a sweep file; its ``base`` may be a preset or a path relative to it."""
-    from ..scenario import read_toml
-
     path = Path(path)
-    if not path.is_file():
-        raise SweepError(f"no sweep file '{path}'")
-    try:
-        raw = read_toml(path, "sweep")
-    except ScenarioError as exc:
-        raise SweepError(str(exc)) from None
-    return sweep_from_dict(raw, str(path), path.parent)
+    return sweep_from_dict(read_spec_file(path, "sweep", SweepError), str(path), path.parent)

@@ -282,6 +282,18 @@ def format_errors(exc: ValidationError, source: str, what: str = "sweep", prefix
     return "\n".join(lines)
 
 
+def read_spec_file(path: str | Path, what: str, error: type[Exception]) -> dict[str, Any]:
+    """The TOML of a sweep, compare, falsification or tuning file ``path``: ``error`` (with the
+    message naming the file) when it is missing or not valid TOML."""
+    path = Path(path)
+    if not path.is_file():
+        raise error(f"no {what} file '{path}'")
+    try:
+        return read_toml(path, what)
+    except ScenarioError as exc:
+        raise error(str(exc)) from None
+
+
 def load_file_plugins(raw: dict[str, Any], where: Path | None, error: type[Exception]) -> Any:
     """Load a sweep or compare file's ``plugins`` before its schema is checked (a malformed
     list is left for the schema to report); a plugin that fails raises ``error``."""
