@@ -110,6 +110,8 @@ class Param:
     sample: bool = False
     search: str | None = None
     integer: bool = False
+    dof: bool = False
+    scalar_ok: bool = False
 
     def bounds(self) -> dict[str, float]:
         return {k: v for k in ("gt", "ge", "lt", "le") if (v := getattr(self, k)) is not None}
@@ -195,7 +197,10 @@ class Param:
         except (TypeError, ValueError) as exc:
             raise ParameterError(self.name, value, "a real number" if self.size is None else
                                  f"{self.size} real numbers") from exc
-        if self.size is not None and (arr.ndim == 0 or arr.shape[-1] != self.size):
+        if self.dof:  # one value per DOF: the aggregate checks the length against its vehicle
+            if arr.ndim == 0 and not self.scalar_ok:
+                raise ParameterError(self.name, value, "one value per degree of freedom")
+        elif self.size is not None and (arr.ndim == 0 or arr.shape[-1] != self.size):
             raise ParameterError(self.name, value, f"a vector of {self.size} values in DOF order "
                                  f"{list(DOF_NAMES)}" if self.size == 5 else
                                  f"a vector of {self.size} values")
@@ -254,16 +259,19 @@ def param(default: Any, *, units: str | tuple[str, ...] = "", doc: str = "",
           size: int | None = None, gt: float | None = None, ge: float | None = None,
           lt: float | None = None, le: float | None = None, why: str = "",
           optional: bool = False, tune: bool | tuple[float, float] = False,
-          sample: bool = False, search: str | None = None, integer: bool = False) -> Any:
+          sample: bool = False, search: str | None = None, integer: bool = False,
+          dof: bool = False, scalar_ok: bool = False) -> Any:
     """Declare a numeric block parameter (a pytree leaf); see :class:`Param` and, for ``tune``,
-    ``sample`` and ``search``, the module docstring."""
+    ``sample`` and ``search``, the module docstring. ``dof``: one value per degree of freedom
+    of the scenario's vehicle (its length is checked against the vehicle by the aggregate;
+    ``scalar_ok``: a single value for every DOF is accepted too)."""
     if size is None and isinstance(default, (tuple, list)):
-        size = len(default)
+        size = len(default)  # a dof parameter's default length: the paper vehicle's
     if search not in (None, "smooth", "step"):
         raise ValueError(f"param(search={search!r}): None, 'smooth' or 'step'")
     spec = Param(default=default, units=units, doc=doc, size=size, gt=gt, ge=ge, lt=lt, le=le,
                  why=why, optional=optional, tune=tune, sample=sample, search=search,
-                 integer=integer)
+                 integer=integer, dof=dof, scalar_ok=scalar_ok)
     return dataclasses.field(default=default, metadata={"ptauv": spec})
 
 

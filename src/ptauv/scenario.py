@@ -47,19 +47,25 @@ from . import registry, toml_io
 from .blocks import ParameterError, to_plain
 from .layout_file import thruster_system, thrusters_table
 from .model.actuators import ActuatorParams
-from .model.params import VehicleParams
 from .model.thrusters import ThrusterError
 from .schema import REGISTRY_TABLES, Errors, build_block, param_line
 from .sim.config import SimConfig
 from .sim.metrics import MetricsConfig
-from .sim.scenario import LAYERS, Scenario, check_run
+from .sim.scenario import (
+    LAYERS,
+    Scenario,
+    adapt_to_vehicle,
+    check_length,
+    check_run,
+    fit_vector,
+)
 
 SCHEMA_VERSION = 1
 """The scenario-file format version this ptauv writes and reads (files without it are 1)."""
 
 TOP_KEYS = ("schema_version", "name", "description", "base", "plugins")
-PLAIN_TABLES: dict[str, type] = {"simulation": SimConfig, "vehicle": VehicleParams,
-                                 "actuator": ActuatorParams, "metrics": MetricsConfig}
+PLAIN_TABLES: dict[str, type] = {"simulation": SimConfig, "actuator": ActuatorParams,
+                                 "metrics": MetricsConfig}
 INITIAL_FIELDS = ("eta0", "nu0")
 NAME_PATTERN = r"^[A-Za-z0-9_.\-]+$"
 LAYER_CODECS: dict[str, tuple[Any, Any]] = {"thrusters": (thruster_system, thrusters_table)}
@@ -213,21 +219,28 @@ def validate(data: Mapping[str, Any], source: str = "<dict>",
         raise ScenarioError(f"invalid scenario {source}:\n" + "\n".join(errors))
     if any(v is None for v in built.values()):  # pragma: no cover - errors were recorded
         raise ScenarioError(f"invalid scenario {source}")
+    vehicle = built["vehicle"]
+    n = type(vehicle).n_dof()
+    fit = lambda b: adapt_to_vehicle(b, n) if b is not None else None  # noqa: E731
+    metrics = built["metrics"]
+    if "tol" not in (data.get("metrics") or {}) and len(metrics.tol) != n:
+        metrics = MetricsConfig(tol=type(vehicle).default_tolerance())
     try:
-        scn = Scenario(vehicle=built["vehicle"], actuator=built["actuator"],
-                       disturbance=built["disturbance"], reference=built["reference"],
-                       controller=built["controller"], observer=built["observer"],
-                       eta0=values["eta0"], nu0=values["nu0"], **layers)
+        scn = Scenario(vehicle=vehicle, actuator=fit(built["actuator"]),
+                       disturbance=fit(built["disturbance"]), reference=fit(built["reference"]),
+                       controller=fit(built["controller"]), observer=fit(built["observer"]),
+                       eta0=values["eta0"], nu0=fit_vector(values["nu0"], n),
+                       **{k: fit(v) for k, v in layers.items()})
         cfg = built["simulation"]
         check_run(scn, cfg)
+        check_length("metrics.tol", metrics.tol, vehicle)
     except ParameterError as exc:
-        prefix = "" if exc.field.split(".")[0].split("[")[0] in (
-            "actuator", "simulation", "initial", *LAYERS) else "initial."
+        prefix = "initial." if exc.field.split("[")[0] in ("eta0", "nu0") else ""
         raise ScenarioError(f"invalid scenario {source}:\n" + param_line(exc, prefix)) from None
     if not description:  # say what runs (a base's description describes the base's blocks)
         description = scn.label()
     return ScenarioSpec(name=name, description=description, scenario=scn, config=cfg,
-                        metrics=built["metrics"], source=source, plugins=tuple(plugins))
+                        metrics=metrics, source=source, plugins=tuple(plugins))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -13,7 +13,8 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationErr
 
 from .blocks import Option, Param, ParameterError, fields_of
 
-REGISTRY_TABLES: tuple[str, ...] = ("disturbance", "reference", "controller", "observer")
+REGISTRY_TABLES: tuple[str, ...] = ("vehicle", "disturbance", "reference", "controller",
+                                    "observer")
 """Scenario tables whose block is chosen by ``kind`` from a registry."""
 
 
@@ -33,14 +34,21 @@ def _param_type(spec: Param) -> tuple[Any, Any]:
     num: Any = int if spec.integer else float
     inf = {} if spec.integer else {"allow_inf_nan": False}
     elem = Annotated[num, Field(**inf, **spec.bounds())]
-    if spec.size is None:
-        typ: Any = Annotated[num, Field(**inf, description=desc, **spec.bounds())]
-        default = int(spec.default) if spec.integer and spec.default is not None else \
-            spec.default
+    scalar: Any = Annotated[num, Field(**inf, description=desc, **spec.bounds())]
+    default = spec.default
+    if isinstance(default, tuple):
+        default = list(default)
+    elif spec.integer and default is not None:
+        default = int(default)
+    if spec.dof:  # one per DOF of the vehicle: the scenario checks the length
+        typ: Any = Annotated[list[elem], Field(min_length=1, description=desc)]
+        if spec.scalar_ok:
+            typ = typ | scalar
+    elif spec.size is None:
+        typ = scalar
     else:
         typ = Annotated[list[elem], Field(min_length=spec.size, max_length=spec.size,
                                           description=desc)]
-        default = list(spec.default)
     if spec.optional:
         typ = typ | None
     return typ, default

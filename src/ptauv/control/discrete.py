@@ -125,7 +125,7 @@ class DiscreteController:
     observer: Observer = sub_block(registered=("observer", "levant"))
     model: VehicleParams = sub_block(VehicleParams())
     tau_max: Any = param(PAPER_TAU_MAX, units=FORCE_UNITS, gt=0,
-                         doc="actuator limits the command is clipped to")
+                         doc="actuator limits the command is clipped to", dof=True)
     thrusters: ThrusterSystem | None = sub_block(None)
     period: Any = param(0.02, units="s", gt=0, doc="sample period T")
     substeps: int = dataclasses.field(default=20, metadata={"static": True})
@@ -152,7 +152,8 @@ class DiscreteController:
     def signals(self, measurement: Array, reference: Any, t: Array) -> Signals:
         """What the controller and observer see: the measurement and the reference at t."""
         y = jnp.asarray(measurement)
-        return from_state(jnp.asarray(t, dtype=jnp.float64), y[:5], y[5:], reference)
+        n = y.shape[-1] // 2
+        return from_state(jnp.asarray(t, dtype=jnp.float64), y[:n], y[n:], reference)
 
     def init(self, measurement: Array, reference: Any, t: Array | float = 0.0) -> DiscreteState:
         """The state at the first sample t (default 0 s)."""

@@ -47,13 +47,13 @@ class FaultSchedule:
                    ge=0, lt=1, sample=True, search="smooth", why="k is a loss fraction (a "
                    "negative loss would be a gain); k = 1 is total loss of that DOF's "
                    "actuation: it violates the paper's Hypothesis 1 (the vehicle stays "
-                   "controllable) and no controller can compensate it")
+                   "controllable) and no controller can compensate it", dof=True)
     tau_a: Any = param((3.0, 5.0, 5.0, 1.0, 1.0), units=FORCE_UNITS,
-                       doc="additive bias per DOF (paper)", sample=True, search="smooth")
+                       doc="additive bias per DOF (paper)", sample=True, search="smooth", dof=True)
     onset: Any = param(_Z5, units="s", doc="fault onset per DOF (assumed 0: present from t = 0)",
-                       ge=0, sample=True, search="step")
+                       ge=0, sample=True, search="step", dof=True)
     ramp: Any = param(_Z5, units="s", doc="linear ramp duration per DOF (0 = a step)", ge=0,
-                      sample=True)
+                      sample=True, dof=True)
 
     study_table = "fault"
     """The studies' table of these parameters (``[sample.fault]``, ``[search.fault]``)."""
@@ -83,7 +83,7 @@ class ActuatorParams:
 
     tau_max: Any = param(PAPER_TAU_MAX, units=FORCE_UNITS, gt=0,
                          doc="saturation limits per DOF (paper, section 4)",
-                         why="saturation limits are magnitudes")
+                         why="saturation limits are magnitudes", dof=True)
     fault: FaultSchedule = sub_block(FaultSchedule())
 
     def saturate(self, tau_c: Array) -> Array:

@@ -73,7 +73,10 @@ class OceanCurrent:
 def _rt(tr: Any, vc: Array) -> Array:
     from .plant import J_inv_mul
 
-    return J_inv_mul(tr, jnp.concatenate([vc, jnp.zeros(2, dtype=vc.dtype)]))
+    from .rigid_body import Trig6
+
+    pad = 3 if isinstance(tr, Trig6) else 2  # the angular components of the vehicle's ν
+    return J_inv_mul(tr, jnp.concatenate([vc, jnp.zeros(pad, dtype=vc.dtype)]))
 
 
 def ground_velocity(tr: Any, nu_r: Array, vc: Array) -> Array:

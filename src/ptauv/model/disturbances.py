@@ -65,11 +65,11 @@ class SinusoidalDisturbance(Disturbance):
     """
 
     amplitude: Any = param((-1.5, -1.0, -2.0, -3.0, -2.0), units=FORCE_UNITS,
-                           doc="amplitude per DOF (paper eq 58)")
-    omega: Any = param((0.6, 0.5, 0.4, 0.3, 0.1), units="rad/s", doc="angular frequency")
+                           doc="amplitude per DOF (paper eq 58)", dof=True)
+    omega: Any = param((0.6, 0.5, 0.4, 0.3, 0.1), units="rad/s", doc="angular frequency", dof=True)
     phase: Any = param((0.0, 0.0, 0.0, math.pi / 2, 0.0), units="rad", doc="phase",
-                       search="smooth")
-    offset: Any = param((0.0, 0.0, 0.0, 0.0, 0.0), units=FORCE_UNITS, doc="constant offset")
+                       search="smooth", dof=True)
+    offset: Any = param((0.0, 0.0, 0.0, 0.0, 0.0), units=FORCE_UNITS, doc="constant offset", dof=True)
 
     @classmethod
     def zero(cls) -> SinusoidalDisturbance:

@@ -11,19 +11,12 @@ f_l,c = M_c ν̇ + n_c − sat(τ_c) (logged as ``f_l``), where ν̇ is the true
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
-import jax.numpy as jnp
 from jax import Array
 
 from ..blocks import param, pytree_block, to_plain
-from .params import VehicleParams
-from .plant import Trig, nominal_forces
 
-ADDED_MASS = ("X_udot", "Y_vdot", "Z_wdot", "M_qdot", "N_rdot")
-LINEAR_DAMPING = ("X_u", "Y_v", "Z_w", "M_q", "N_r")
-QUADRATIC_DAMPING = ("X_uu", "Y_vv", "Z_ww", "M_qq", "N_rr")
 _PCT = dict(units="%", gt=-100, le=1000, sample=True, why="a model coefficient keeps its sign: "
             "the error is more than −100 %")
 
@@ -33,32 +26,26 @@ class ModelMismatch:
     """Relative errors [%] of the controller's model: each coefficient c becomes
     c · (1 + error/100). Order: surge, sway, heave, pitch, yaw."""
 
-    added_mass: Any = param((0.0,) * 5, doc="error on X_u̇, Y_v̇, Z_ẇ, M_q̇, N_ṙ", **_PCT)
-    linear_damping: Any = param((0.0,) * 5, doc="error on X_u, Y_v, Z_w, M_q, N_r", **_PCT)
+    added_mass: Any = param((0.0,) * 5, doc="error on X_u̇, Y_v̇, Z_ẇ, M_q̇, N_ṙ", **_PCT, dof=True)
+    linear_damping: Any = param((0.0,) * 5, doc="error on X_u, Y_v, Z_w, M_q, N_r", **_PCT, dof=True)
     quadratic_damping: Any = param((0.0,) * 5, doc="error on X_|u|u, Y_|v|v, Z_|w|w, M_|q|q, "
-                                   "N_|r|r", **_PCT)
+                                   "N_|r|r", **_PCT, dof=True)
     z_B: Any = param(0.0, doc="error on the buoyancy-centre offset z_B", **_PCT)
 
     study_table = "controller_model"
     """The sweeps' table of these errors (``[sample.controller_model]``)."""
 
-    def apply(self, v: VehicleParams) -> VehicleParams:
-        """The controller's model of the vehicle ``v``."""
-        changes: dict[str, Any] = {}
-        for names, err in ((ADDED_MASS, self.added_mass), (LINEAR_DAMPING, self.linear_damping),
-                           (QUADRATIC_DAMPING, self.quadratic_damping)):
-            scale = 1.0 + jnp.asarray(err) / 100.0
-            for i, name in enumerate(names):
-                changes[name] = getattr(v, name) * scale[i]
-        changes["z_B"] = v.z_B * (1.0 + jnp.asarray(self.z_B) / 100.0)
-        return dataclasses.replace(v, **changes)
+    def apply(self, v: Any) -> Any:
+        """The controller's model of the vehicle ``v`` (:meth:`~ptauv.model.vehicle.Vehicle.
+        with_model_error`)."""
+        return v.with_model_error(self)
 
     def to_dict(self) -> dict[str, Any]:
         return to_plain(self)
 
 
-def model_lumped_disturbance(model: VehicleParams, tr: Trig, nu: Array, nu_dot: Array,
+def model_lumped_disturbance(model: Any, tr: Any, nu: Array, nu_dot: Array,
                              tau_sat: Array) -> Array:
     """f_l,c = M_c ν̇ + C_c ν + D_c ν + g_c − sat(τ_c): what an observer using ``model`` must
     reconstruct, for the true body-frame acceleration ``nu_dot`` [N, N·m]."""
-    return model.mass_vector() * nu_dot + nominal_forces(model, tr, nu) - tau_sat
+    return model.M_mul(nu_dot) + model.nominal_forces(tr, nu) - tau_sat

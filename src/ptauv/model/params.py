@@ -17,16 +17,25 @@ import numpy as np
 
 from .. import toml_io
 from ..blocks import ParameterError, param, pytree_block, spec_of, to_plain
+from ..frames import BODY_NAMES, DOF_NAMES, ETA_UNITS, FORCE_UNITS, NU_UNITS
+from ..registry import register
+from . import auv5
+from .vehicle import Vehicle
 
 GRAVITY = 9.81
 """Gravitational acceleration used for the default weight [m/s²]."""
 
 _DAMPING = "damping derivatives of a passive hull are non-positive, so D(ν) ≥ 0"
+ADDED_MASS = ("X_udot", "Y_vdot", "Z_wdot", "M_qdot", "N_rdot")
+LINEAR_DAMPING = ("X_u", "Y_v", "Z_w", "M_q", "N_r")
+QUADRATIC_DAMPING = ("X_uu", "Y_vv", "Z_ww", "M_qq", "N_rr")
 
 
+@register("vehicle", "auv5")
 @pytree_block
-class VehicleParams:
-    """Rigid-body and hydrodynamic parameters of the 5-DOF AUV (surge, sway, heave, pitch, yaw).
+class VehicleParams(Vehicle):
+    """The paper's 5-DOF AUV (surge, sway, heave, pitch, yaw; registry kind ``vehicle``, name
+    ``auv5``, the default): rigid-body and hydrodynamic parameters, diagonal M and D.
 
     Each field's units, source and allowed range are declared on it (``ptauv show`` prints the
     values, :data:`PROVENANCE` the sources). The inertia including added mass, m − X_u̇ … and
@@ -73,6 +82,13 @@ class VehicleParams:
                      "relative to the centre of gravity (assumed −0.02 m: buoyancy 2 cm above "
                      "gravity, so pitch oscillates stably; z_B < 0 is metacentrically stable)")
 
+    dof_names = DOF_NAMES
+    body_names = BODY_NAMES
+    eta_units = ETA_UNITS
+    nu_units = NU_UNITS
+    force_units = FORCE_UNITS
+    pitch_index = 3
+
     def _validate(self) -> None:
         for name, base in (("X_udot", self.m), ("Y_vdot", self.m), ("Z_wdot", self.m),
                            ("M_qdot", self.I_yy), ("N_rdot", self.I_zz)):
@@ -92,6 +108,52 @@ class VehicleParams:
             self.m - self.X_udot, self.m - self.Y_vdot, self.m - self.Z_wdot,
             self.I_yy - self.M_qdot, self.I_zz - self.N_rdot,
         ])
+
+    # ---- the Vehicle interface (SPEC section 1) ----------------------------------------------
+    def M_mul(self, x: Any) -> Any:
+        """M x = diag(m − X_u̇, …) x."""
+        return self.mass_vector() * x
+
+    def M_inv_mul(self, x: Any) -> Any:
+        """M⁻¹ x."""
+        return x / self.mass_vector()
+
+    def coriolis(self, nu: Any) -> Any:
+        """C(ν) ν (paper eq 3 with row 5's dropped zero restored)."""
+        return auv5.coriolis(self, nu)
+
+    def coriolis_matrix(self, nu: Any) -> Any:
+        return auv5.coriolis_matrix(self, nu)
+
+    def damping_matrix(self, nu: Any) -> Any:
+        return jnp.diag(auv5.damping(self, nu))
+
+    def restoring(self, tr: Any) -> Any:
+        """g(η) = [(W−B) sin θ, 0, −(W−B) cos θ, −z_B B sin θ, 0]."""
+        return auv5.restoring(self, tr)
+
+    def nominal_forces(self, tr: Any, nu: Any) -> Any:
+        """C(ν)ν + D(ν)ν + g(η)."""
+        return auv5.coriolis(self, nu) + auv5.damping(self, nu) * nu + auv5.restoring(self, tr)
+
+    def kinetic_energy(self, nu: Any) -> Any:
+        return 0.5 * jnp.sum(self.mass_vector() * nu * nu)
+
+    def potential_energy(self, eta: Any) -> Any:
+        return auv5.potential_energy(self, eta)
+
+    def with_model_error(self, mismatch: Any) -> VehicleParams:
+        """Each coefficient c becomes c · (1 + error/100): the added masses, linear and
+        quadratic damping per DOF, and z_B."""
+        changes: dict[str, Any] = {}
+        for names, err in ((ADDED_MASS, mismatch.added_mass),
+                           (LINEAR_DAMPING, mismatch.linear_damping),
+                           (QUADRATIC_DAMPING, mismatch.quadratic_damping)):
+            scale = 1.0 + jnp.asarray(err) / 100.0
+            for i, name in enumerate(names):
+                changes[name] = getattr(self, name) * scale[..., i]
+        changes["z_B"] = self.z_B * (1.0 + jnp.asarray(mismatch.z_B) / 100.0)
+        return dataclasses.replace(self, **changes)
 
     # ---- TOML ---------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, float]:

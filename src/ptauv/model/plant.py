@@ -1,218 +1,157 @@
-"""5-DOF AUV plant (SPEC section 1): kinematics, kinetics and the η-frame helpers.
+"""The plant, for any vehicle (SPEC sections 1 and 13): kinematics η̇ = J(η)ν, kinetics
+M ν̇ + C(ν)ν + D(ν)ν + g(η) = τ and the η-frame helpers every controller and observer uses.
 
-Frames and order: η = [x, y, z, θ, ψ] is the NED position [m] and pitch/yaw [rad];
-ν = [u, v, w, q, r] holds body-frame linear [m/s] and angular [rad/s] velocities.
-Forces and moments τ are body frame [N, N, N, N·m, N·m].
-
-Every function here is pure JAX and works on a single vehicle (5-vectors); ``jax.vmap`` batches
-it. The ``*_mul`` functions apply J, J⁻¹, Jᵀ and J̇ component by component (J is sparse), which is
-what the closed loop uses; the ``*_matrix`` functions build the full matrices for tests and users.
+The kinematic functions take the attitude's sin/cos (:func:`trig`): a 5-DOF
+:class:`~ptauv.model.auv5.Trig` (θ, ψ) or a 6-DOF :class:`~ptauv.model.rigid_body.Trig6`
+(φ, θ, ψ), and dispatch on it; the kinetic ones take the vehicle block (its ``M_mul``,
+``M_inv_mul``, ``nominal_forces``). Forces and moments τ are body frame; η-frame vectors are in
+the vehicle's DOF order. Every function is pure JAX; ``jax.vmap`` batches it. The ``*_matrix``
+functions build full matrices for tests and users.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any
 
 import jax.numpy as jnp
 from jax import Array
 
-from .params import VehicleParams
+from . import auv5, rigid_body
+from .auv5 import Trig
+from .rigid_body import Trig6
+
+__all__ = ["Trig", "Trig6", "trig", "J_mul", "J_inv_mul", "J_T_mul", "J_dot_mul", "J_matrix",
+           "J_inv_matrix", "J_dot_matrix", "coriolis", "coriolis_matrix", "damping",
+           "restoring", "nominal_forces", "nu_dot", "eta_dot", "kinetic_energy",
+           "potential_energy", "M_eta_inv_mul", "M_eta_mul", "eta_accel", "body_command",
+           "eta_frame_matrices"]
 
 
-class Trig(NamedTuple):
-    """sin/cos of pitch θ and yaw ψ, computed once per evaluation and shared."""
-
-    sth: Array
-    cth: Array
-    sps: Array
-    cps: Array
-
-
-def trig(eta: Array) -> Trig:
-    """Return :class:`Trig` for η (only θ = η[3] and ψ = η[4] are used)."""
-    return Trig(jnp.sin(eta[3]), jnp.cos(eta[3]), jnp.sin(eta[4]), jnp.cos(eta[4]))
+def trig(eta: Array) -> Trig | Trig6:
+    """sin/cos of the attitude of η: :class:`Trig` (θ, ψ) for 5 components, :class:`Trig6`
+    (φ, θ, ψ) for 6."""
+    return rigid_body.trig6(eta) if eta.shape[-1] == 6 else auv5.trig(eta)
 
 
 # ---------------------------------------------------------------------------------------------
-# Kinematics η̇ = J(η) ν
+# kinematics η̇ = J(η) ν
 # ---------------------------------------------------------------------------------------------
-def J_mul(tr: Trig, x: Array) -> Array:
+def J_mul(tr: Trig | Trig6, x: Array) -> Array:
     """J(η) x: body-frame vector → η-frame (NED) vector."""
-    sth, cth, sps, cps = tr
-    a, b, c, q, r = x[0], x[1], x[2], x[3], x[4]
-    return jnp.stack([
-        cps * cth * a - sps * b + cps * sth * c,
-        sps * cth * a + cps * b + sps * sth * c,
-        -sth * a + cth * c,
-        q,
-        r / cth,
-    ])
+    return rigid_body.J6_mul(tr, x) if isinstance(tr, Trig6) else auv5.J_mul(tr, x)
 
 
-def J_inv_mul(tr: Trig, x: Array) -> Array:
-    """J(η)⁻¹ x = blockdiag(Rᵀ, diag(1, cos θ)) x: η-frame vector → body frame."""
-    sth, cth, sps, cps = tr
-    a, b, c = x[0], x[1], x[2]
-    return jnp.stack([
-        cps * cth * a + sps * cth * b - sth * c,
-        -sps * a + cps * b,
-        cps * sth * a + sps * sth * b + cth * c,
-        x[3],
-        cth * x[4],
-    ])
+def J_inv_mul(tr: Trig | Trig6, x: Array) -> Array:
+    """J(η)⁻¹ x: η-frame vector → body frame."""
+    return rigid_body.J6_inv_mul(tr, x) if isinstance(tr, Trig6) else auv5.J_inv_mul(tr, x)
 
 
-def J_T_mul(tr: Trig, x: Array) -> Array:
+def J_T_mul(tr: Trig | Trig6, x: Array) -> Array:
     """J(η)ᵀ x."""
-    sth, cth, sps, cps = tr
-    a, b, c = x[0], x[1], x[2]
-    return jnp.stack([
-        cps * cth * a + sps * cth * b - sth * c,
-        -sps * a + cps * b,
-        cps * sth * a + sps * sth * b + cth * c,
-        x[3],
-        x[4] / cth,
-    ])
+    return rigid_body.J6_T_mul(tr, x) if isinstance(tr, Trig6) else auv5.J_T_mul(tr, x)
 
 
-def J_dot_mul(tr: Trig, nu: Array, x: Array) -> Array:
-    """J̇(η, η̇) x with η̇ = J(η) ν, i.e. (∂J/∂θ) θ̇ x + (∂J/∂ψ) ψ̇ x (θ̇ = q, ψ̇ = r / cos θ).
+def J_dot_mul(tr: Trig | Trig6, nu: Array, x: Array) -> Array:
+    """J̇(η, η̇) x with η̇ = J(η)ν (5-DOF: (∂J/∂θ)θ̇ + (∂J/∂ψ)ψ̇, including d(1/cos θ)/dθ; 6-DOF:
+    [R S(ω) x₁; Ṫ x₂]). The paper's J̇ = J S(η̇) is false for this J."""
+    return (rigid_body.J6_dot_mul(tr, nu, x) if isinstance(tr, Trig6)
+            else auv5.J_dot_mul(tr, nu, x))
 
-    Includes d(1/cos θ)/dθ = sin θ / cos² θ in the yaw row. (The paper's J̇ = J S(η̇) is false
-    for this J.)
-    """
-    sth, cth, sps, cps = tr
-    q = nu[3]
-    psid = nu[4] / cth
-    a, b, c = x[0], x[1], x[2]
-    t = -sth * a + cth * c  # shared term of ∂R/∂θ rows 1-2
-    dth = jnp.stack([cps * t, sps * t, -cth * a - sth * c])
-    dps = jnp.stack([
-        -sps * cth * a - cps * b - sps * sth * c,
-        cps * cth * a - sps * b + cps * sth * c,
-        jnp.zeros_like(a),
-    ])
-    lin = q * dth + psid * dps
-    return jnp.stack([lin[0], lin[1], lin[2], jnp.zeros_like(a), sth / (cth * cth) * q * x[4]])
+
+def _columns(f: Any, n: int) -> Array:
+    return jnp.stack([f(e) for e in jnp.eye(n)], axis=1)
 
 
 def J_matrix(eta: Array) -> Array:
-    """Full 5×5 kinematic matrix J(η) (paper eq 2)."""
+    """The full kinematic matrix J(η) (5×5 or 6×6)."""
     tr = trig(eta)
-    return jnp.stack([J_mul(tr, e) for e in jnp.eye(5)], axis=1)
+    return _columns(lambda e: J_mul(tr, e), eta.shape[-1])
 
 
 def J_inv_matrix(eta: Array) -> Array:
-    """Full 5×5 J(η)⁻¹ (closed form)."""
+    """The full J(η)⁻¹ (closed form)."""
     tr = trig(eta)
-    return jnp.stack([J_inv_mul(tr, e) for e in jnp.eye(5)], axis=1)
+    return _columns(lambda e: J_inv_mul(tr, e), eta.shape[-1])
 
 
 def J_dot_matrix(eta: Array, nu: Array) -> Array:
-    """Full 5×5 J̇ along the motion η̇ = J(η) ν."""
+    """The full J̇ along the motion η̇ = J(η) ν."""
     tr = trig(eta)
-    return jnp.stack([J_dot_mul(tr, nu, e) for e in jnp.eye(5)], axis=1)
+    return _columns(lambda e: J_dot_mul(tr, nu, e), eta.shape[-1])
 
 
 # ---------------------------------------------------------------------------------------------
-# Kinetics M ν̇ + C(ν) ν + D(ν) ν + g(η) = τ
+# kinetics M ν̇ + C(ν) ν + D(ν) ν + g(η) = τ
 # ---------------------------------------------------------------------------------------------
-def coriolis(p: VehicleParams, nu: Array) -> Array:
-    """C(ν) ν [N, N, N, N·m, N·m] (paper eq 3 with row 5's dropped zero restored)."""
-    m1, m2, m3 = p.m - p.X_udot, p.m - p.Y_vdot, p.m - p.Z_wdot
-    u, v, w, q, r = nu[0], nu[1], nu[2], nu[3], nu[4]
-    return jnp.stack([
-        m3 * w * q - m2 * v * r,
-        m1 * u * r,
-        -m1 * u * q,
-        (m1 - m3) * u * w,
-        (m2 - m1) * u * v,
-    ])
+def coriolis(p: Any, nu: Array) -> Array:
+    """C(ν) ν [N, N·m] (body frame)."""
+    return p.coriolis(nu)
 
 
-def coriolis_matrix(p: VehicleParams, nu: Array) -> Array:
-    """Skew-symmetric C(ν) with C(ν) ν = :func:`coriolis` (ν)."""
-    m1, m2, m3 = p.m - p.X_udot, p.m - p.Y_vdot, p.m - p.Z_wdot
-    u, v, w = nu[0], nu[1], nu[2]
-    z = jnp.zeros_like(u)
-    return jnp.array([
-        [z, z, z, m3 * w, -m2 * v],
-        [z, z, z, z, m1 * u],
-        [z, z, z, -m1 * u, z],
-        [-m3 * w, z, m1 * u, z, z],
-        [m2 * v, -m1 * u, z, z, z],
-    ])
+def coriolis_matrix(p: Any, nu: Array) -> Array:
+    """The skew-symmetric C(ν) with C(ν) ν = :func:`coriolis` (ν)."""
+    return p.coriolis_matrix(nu)
 
 
-def damping(p: VehicleParams, nu: Array) -> Array:
-    """Diagonal of D(ν) = −diag(X_u + X_|u|u |u|, …) [kg/s, …, kg·m²/s]; non-negative."""
-    a = jnp.abs(nu)
-    return jnp.stack([
-        -p.X_u - p.X_uu * a[0],
-        -p.Y_v - p.Y_vv * a[1],
-        -p.Z_w - p.Z_ww * a[2],
-        -p.M_q - p.M_qq * a[3],
-        -p.N_r - p.N_rr * a[4],
-    ])
+def damping(p: Any, nu: Array) -> Array:
+    """The 5-DOF vehicle's diagonal of D(ν) (non-negative); for a 6-DOF body, D(ν)ν is
+    ``p.damping(nu)``."""
+    return auv5.damping(p, nu)
 
 
-def restoring(p: VehicleParams, tr: Trig) -> Array:
-    """g(η) = [(W−B) sin θ, 0, −(W−B) cos θ, −z_B B sin θ, 0] [N, N, N, N·m, N·m]."""
-    wb = p.W - p.B
-    z = jnp.zeros_like(tr.sth)
-    return jnp.stack([wb * tr.sth, z, -wb * tr.cth, -p.z_B * p.B * tr.sth, z])
+def restoring(p: Any, tr: Trig | Trig6) -> Array:
+    """g(η) [N, N·m] (body frame)."""
+    return p.restoring(tr)
 
 
-def nominal_forces(p: VehicleParams, tr: Trig, nu: Array) -> Array:
+def nominal_forces(p: Any, tr: Trig | Trig6, nu: Array) -> Array:
     """C(ν)ν + D(ν)ν + g(η): the known body-frame forces the input must overcome."""
-    return coriolis(p, nu) + damping(p, nu) * nu + restoring(p, tr)
+    return p.nominal_forces(tr, nu)
 
 
-def nu_dot(p: VehicleParams, eta: Array, nu: Array, tau: Array, tr: Trig | None = None) -> Array:
+def nu_dot(p: Any, eta: Array, nu: Array, tau: Array, tr: Trig | Trig6 | None = None) -> Array:
     """ν̇ = M⁻¹ (τ − C(ν)ν − D(ν)ν − g(η)) for the applied body-frame input τ."""
     tr = trig(eta) if tr is None else tr
-    return (tau - nominal_forces(p, tr, nu)) / p.mass_vector()
+    return p.M_inv_mul(tau - nominal_forces(p, tr, nu))
 
 
-def eta_dot(eta: Array, nu: Array, tr: Trig | None = None) -> Array:
+def eta_dot(eta: Array, nu: Array, tr: Trig | Trig6 | None = None) -> Array:
     """η̇ = J(η) ν."""
     tr = trig(eta) if tr is None else tr
     return J_mul(tr, nu)
 
 
-def kinetic_energy(p: VehicleParams, nu: Array) -> Array:
+def kinetic_energy(p: Any, nu: Array) -> Array:
     """½ νᵀ M ν [J] (M includes added mass)."""
-    return 0.5 * jnp.sum(p.mass_vector() * nu * nu)
+    return p.kinetic_energy(nu)
 
 
-def potential_energy(p: VehicleParams, eta: Array) -> Array:
-    """Restoring potential U(η) = z_B B cos θ − (W − B) z [J], defined by dU/dt = νᵀ g(η).
-
-    So the total energy E = ½νᵀMν + U obeys Ė = −νᵀ D(ν) ν + νᵀ τ (C is skew-symmetric).
-    """
-    return p.z_B * p.B * jnp.cos(eta[3]) - (p.W - p.B) * eta[2]
+def potential_energy(p: Any, eta: Array) -> Array:
+    """The restoring potential U(η) [J], defined by dU/dt = νᵀ g(η), so the total energy
+    E = ½νᵀMν + U obeys Ė = −νᵀ D(ν) ν + νᵀ τ (C is skew-symmetric)."""
+    return p.potential_energy(eta)
 
 
 # ---------------------------------------------------------------------------------------------
 # η-frame form (SPEC section 1): M_η η̈ + C_η η̇ + D_η η̇ + g = τ_body exactly
 # ---------------------------------------------------------------------------------------------
-def M_eta_inv_mul(p: VehicleParams, tr: Trig, x: Array) -> Array:
+def M_eta_inv_mul(p: Any, tr: Trig | Trig6, x: Array) -> Array:
     """M_η⁻¹ x = J M⁻¹ x: a body-frame force → η-frame acceleration."""
-    return J_mul(tr, x / p.mass_vector())
+    return J_mul(tr, p.M_inv_mul(x))
 
 
-def M_eta_mul(p: VehicleParams, tr: Trig, x: Array) -> Array:
+def M_eta_mul(p: Any, tr: Trig | Trig6, x: Array) -> Array:
     """M_η x = M J⁻¹ x: an η-frame acceleration → body-frame force."""
-    return p.mass_vector() * J_inv_mul(tr, x)
+    return p.M_mul(J_inv_mul(tr, x))
 
 
-def eta_accel(p: VehicleParams, tr: Trig, nu: Array, tau: Array) -> Array:
+def eta_accel(p: Any, tr: Trig | Trig6, nu: Array, tau: Array) -> Array:
     """η̈ = J ν̇ + J̇ ν for the applied body-frame input τ."""
-    nud = (tau - nominal_forces(p, tr, nu)) / p.mass_vector()
+    nud = p.M_inv_mul(tau - nominal_forces(p, tr, nu))
     return J_mul(tr, nud) + J_dot_mul(tr, nu, nu)
 
 
-def body_command(p: VehicleParams, tr: Trig, nu: Array, a_des: Array, F_r: Array) -> Array:
+def body_command(p: Any, tr: Trig | Trig6, nu: Array, a_des: Array, F_r: Array) -> Array:
     """The one map from a desired η̈ to a body-frame command (SPEC section 7).
 
     τ_c = M J⁻¹ (a_des − J̇ ν) + C ν + D ν + g − F_r, so that with τ_act = τ_c + f_l and
@@ -221,11 +160,11 @@ def body_command(p: VehicleParams, tr: Trig, nu: Array, a_des: Array, F_r: Array
     return (M_eta_mul(p, tr, a_des - J_dot_mul(tr, nu, nu)) + nominal_forces(p, tr, nu) - F_r)
 
 
-def eta_frame_matrices(p: VehicleParams, eta: Array, nu: Array) -> tuple[Array, Array, Array]:
+def eta_frame_matrices(p: Any, eta: Array, nu: Array) -> tuple[Array, Array, Array]:
     """(M_η, C_η, D_η) as full matrices: M J⁻¹, (C − M J⁻¹ J̇) J⁻¹, D J⁻¹."""
     Jinv = J_inv_matrix(eta)
     Jd = J_dot_matrix(eta, nu)
-    M = jnp.diag(p.mass_vector())
-    C = coriolis_matrix(p, nu)
-    D = jnp.diag(damping(p, nu))
+    M = _columns(p.M_mul, eta.shape[-1])
+    C = p.coriolis_matrix(nu)
+    D = p.damping_matrix(nu)
     return M @ Jinv, (C - M @ Jinv @ Jd) @ Jinv, D @ Jinv

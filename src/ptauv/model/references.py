@@ -106,9 +106,9 @@ class Line(Reference):
     """Straight line at constant rate: η_d = start + velocity·t (all five components)."""
 
     start: Any = param((0.0, 0.0, 0.0, 0.0, 0.0), units=ETA_UNITS,
-                       doc="η_d(0)")
+                       doc="η_d(0)", dof=True)
     velocity: Any = param((0.5, 0.0, 0.0, 0.0, 0.0),
-                          units=NU_UNITS, doc="η̇_d")
+                          units=NU_UNITS, doc="η̇_d", dof=True)
 
     def __call__(self, t: Array) -> RefSample:
         v = jnp.asarray(self.velocity)

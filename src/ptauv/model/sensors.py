@@ -35,8 +35,6 @@ from jax import Array
 from ..blocks import Option, Param, ParameterError, option, param, pytree_block, spec_of, to_plain
 from ..frames import MEASUREMENT_NAMES
 
-N_MEASURED = len(MEASUREMENT_NAMES)
-
 
 @dataclasses.dataclass(frozen=True)
 class SensorChannel:
@@ -55,9 +53,13 @@ class SensorChannel:
                            "exactly)")
 
     @classmethod
-    def span(cls) -> tuple[int, int]:
-        """(first, one past the last) index of its components in the measurement vector."""
-        idx = [MEASUREMENT_NAMES.index(n) for n in cls.measures]
+    def span(cls, names: tuple[str, ...] = MEASUREMENT_NAMES) -> tuple[int, int] | None:
+        """(first, one past the last) index of its components in the measurement vector
+        ``names`` (the vehicle's: η then ν), or None when the vehicle has not all of them (a roll
+        channel on the 5-DOF vehicle)."""
+        if not all(n in names for n in cls.measures):
+            return None
+        idx = [names.index(n) for n in cls.measures]
         return idx[0], idx[-1] + 1
 
     def to_dict(self) -> dict[str, Any]:
@@ -79,10 +81,13 @@ def _check_channels(channels: tuple[Any, ...]) -> None:
     owner: dict[str, str] = {}
     for c in channels:
         cls = type(c)
-        a, b = cls.span()
-        if list(cls.measures) != list(MEASUREMENT_NAMES[a:b]):
+        from .rigid_body import BODY6, DOF6
+
+        full = DOF6 + BODY6
+        a, b = cls.span(full)
+        if list(cls.measures) != list(full[a:b]):
             raise ParameterError(f"sensors ({cls.kind})", list(cls.measures), "contiguous "
-                                 f"components of {list(MEASUREMENT_NAMES)} in that order")
+                                 f"components of {list(full)} in that order")
         if not c.enabled:
             continue
         for n in cls.measures:
@@ -106,37 +111,42 @@ class SensorSet:
     def _validate(self) -> None:
         _check_channels(self.channels)
 
-    def _enabled(self) -> list[tuple[int, Any]]:
-        return [(type(c).key, c) for c in self.channels if c.enabled]
+    def _enabled(self, names: tuple[str, ...]) -> list[tuple[int, Any, tuple[int, int]]]:
+        """(key, channel, span) of the enabled channels the vehicle has (``names``)."""
+        out = []
+        for c in self.channels:
+            span = type(c).span(names)
+            if c.enabled and span is not None:
+                out.append((type(c).key, c, span))
+        return out
 
-    def _per_component(self, name: str) -> Array:
-        out = jnp.zeros(N_MEASURED)
-        for _, c in self._enabled():
-            a, b = type(c).span()
+    def _per_component(self, name: str, names: tuple[str, ...]) -> Array:
+        out = jnp.zeros(len(names))
+        for _, c, (a, b) in self._enabled(names):
             out = out.at[a:b].set(jnp.atleast_1d(jnp.asarray(getattr(c, name))))
         return out
 
-    def sigma(self) -> Array:
-        """σ of the 10 measured components [x, y, z, θ, ψ, u, v, w, q, r] (0: seen exactly)."""
-        return self._per_component("sigma")
+    def sigma(self, names: tuple[str, ...] = MEASUREMENT_NAMES) -> Array:
+        """σ of the measured components ``names`` (the vehicle's η then ν; 0: seen exactly)."""
+        return self._per_component("sigma", names)
 
-    def bias(self) -> Array:
-        """The bias of the 10 measured components (0 where none is measured)."""
-        return self._per_component("bias")
+    def bias(self, names: tuple[str, ...] = MEASUREMENT_NAMES) -> Array:
+        """The bias of the measured components (0 where none is measured)."""
+        return self._per_component("bias", names)
 
-    def sigma_eta(self) -> Array:
-        """σ of the measured η components [m, m, m, rad, rad] (for the settling tolerance)."""
-        return self.sigma()[:5]
+    def sigma_eta(self, names: tuple[str, ...] = MEASUREMENT_NAMES) -> Array:
+        """σ of the measured η components (for the settling tolerance)."""
+        return self.sigma(names)[: len(names) // 2]
 
-    def sample(self, held: Array, true: Array, k: Array, dt: float) -> Array:
-        """The measurement vector at step k: channels due at k re-sampled from ``true``
-        [x, y, z, θ, ψ, u, v, w, q, r] (+ bias + noise), the others held; components no enabled
-        channel measures are ``true``."""
+    def sample(self, held: Array, true: Array, k: Array, dt: float,
+               names: tuple[str, ...] = MEASUREMENT_NAMES) -> Array:
+        """The measurement vector at step k: channels due at k re-sampled from ``true`` (the
+        vehicle's η then ν, components ``names``; + bias + noise), the others held; components
+        no enabled channel measures are ``true``."""
         key = jax.random.key(jnp.asarray(self.seed).astype(jnp.uint32))
-        sig, bias = self.sigma(), self.bias()
+        sig, bias = self.sigma(names), self.bias(names)
         out = true
-        for c_key, c in self._enabled():
-            a, b = type(c).span()
+        for c_key, c, (a, b) in self._enabled(names):
             n = jnp.maximum(jnp.round(1.0 / (jnp.asarray(c.rate) * dt)), 1.0).astype(jnp.int64)
             due = (k % n) == 0
             w = jax.random.normal(jax.random.fold_in(jax.random.fold_in(key, c_key), k // n),

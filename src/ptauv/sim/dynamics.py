@@ -38,7 +38,8 @@ def _sources(scn: Scenario, t: Array, eta: Array) -> tuple[Any, Any, Array]:
     """
 
     def f(t_: Array, e: Array) -> tuple[Any, Any, Array]:
-        return trig(e), scn.reference(t_), scn.disturbance(t_)
+        return trig(e), scn.vehicle.lift_reference(scn.reference(t_), scn.reference), \
+            scn.disturbance(t_)
 
     def nan(t_: Array, e: Array) -> tuple[Any, Any, Array]:
         return jax.tree_util.tree_map(lambda a: a * jnp.nan, f(t_, e))
@@ -94,7 +95,8 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any =
         if scn.sensors is None:
             sig = _signals(t, eta, nu_g, tr, ref)
         else:  # the controller and observer see the measurement
-            sig = _signals(t, meas[:5], meas[5:], trig(meas[:5]), ref)
+            n = eta.shape[-1]
+            sig = _signals(t, meas[:n], meas[n:], trig(meas[:n]), ref)
     thr_logs: dict[str, Array] = {}
     if held is None:
         tau_max = jnp.asarray(act.tau_max)
@@ -153,7 +155,8 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any =
     if current:
         logged.update(nu=nu_g, nu_r=nu, current=vc)
     if scn.sensors is not None:
-        logged.update(eta_e=eta - sig.eta_d, eta_meas=meas[:5], nu_meas=meas[5:])
+        n = eta.shape[-1]
+        logged.update(eta_e=eta - sig.eta_d, eta_meas=meas[:n], nu_meas=meas[n:])
     return dX, logged
 
 

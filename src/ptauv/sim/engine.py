@@ -71,6 +71,8 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
                                                for x, ax in zip(leaves, axes)])
            if batched else scn)
     shapes = jax.eval_shape(initial_state, one)
+    n_dof = type(one.vehicle).n_dof()
+    pitch = type(one.vehicle).pitch_index
     _, unravel = ravel_pytree(jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype),
                                                      shapes))
 
@@ -99,7 +101,8 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         return {"eta": X.eta, "nu": X.nu, **o}
 
     def sample_one(s_: Scenario, held: Array, x: Array, k: Array, vc: Any) -> Array:
-        return s_.sensors.sample(held, true_measurement(s_, unravel(x), vc), k, dt)
+        return s_.sensors.sample(held, true_measurement(s_, unravel(x), vc), k, dt,
+                                 type(s_.vehicle).measurement_names())
 
     def control_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any,
                     first: bool = False) -> tuple[Array, Any]:
@@ -108,7 +111,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         X = unravel(x)
         dc = discrete_controller(s_, cfg)
         y = measured(s_, X, vc, meas)
-        ref = s_.reference(k * dt)
+        ref = s_.vehicle.lift_reference(s_.reference(k * dt), s_.reference)
         if first:
             cmd, st = dc.start(y, ref, k * dt)
         else:
@@ -144,7 +147,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
             meas = sample(scn, c.meas, c.X, c.k, c.vc)
         xn = advance(scn, c.k, c.X, c.hold, c.vc, meas)
         all_finite = jnp.isfinite(jnp.max(jnp.abs(xn), axis=-1))  # NaN and inf propagate
-        ok = all_finite & (jnp.abs(xn[..., 3]) < pitch_lim)  # xn[3] is θ: η leads the state
+        ok = all_finite & (jnp.abs(xn[..., pitch]) < pitch_lim)  # η leads the flat state
         live = c.k < n_steps  # the steps after the horizon (last outer pass) change nothing
         fresh_fail = (c.code == FAIL_NONE) & ~ok & live
         code = jnp.where(fresh_fail, jnp.where(all_finite, FAIL_PITCH, FAIL_NONFINITE), c.code)
@@ -184,9 +187,9 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
 
     zero_i = jnp.zeros(lead, dtype=jnp.int64)
     vc0 = per_run(lambda s_: s_.current.initial())(scn) if has_current else ()
-    meas0 = jnp.zeros((*lead, 10)) if has_sensors else ()
+    meas0 = jnp.zeros((*lead, 2 * n_dof)) if has_sensors else ()
     k0 = jnp.asarray(0, dtype=jnp.int64)
-    hold0: Any = jnp.zeros((*lead, 5))
+    hold0: Any = jnp.zeros((*lead, n_dof))
     if sampled:  # the first sample at t = 0: its measurement, init() and step()
         if has_sensors:
             meas0 = sample(scn, meas0, flat0, k0, vc0)
@@ -195,7 +198,8 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     carry0 = Carry(k0, flat0, hold0, zero_i, zero_i - 1, flat0, vc0, meas0)
     acc0 = None
     if mi is not None:
-        acc0 = online.init() if not batched else jax.vmap(lambda _: online.init())(zero_i)
+        acc0 = (online.init(n_dof) if not batched
+                else jax.vmap(lambda _: online.init(n_dof))(zero_i))
     n_outer = n_steps // cfg.log_every
     (carry, acc), logs = jax.lax.scan(outer, (carry0, acc0), None, length=n_outer + 1)
     if batched:  # scan stacks time first: (time, run, …) → (run, time, …)

@@ -26,7 +26,7 @@ class MetricsConfig:
     """How a run is scored (the ``[metrics]`` table of a scenario file)."""
 
     tol: tuple[float, ...] = param(DEFAULT_TOL, units=ETA_UNITS, gt=0,
-                                   doc="settling tolerance per DOF (SPEC 9)")
+                                   doc="settling tolerance per DOF (SPEC 9)", dof=True)
 
 
 def effective_tol(scn: Any, tol: Sequence[float] = DEFAULT_TOL) -> np.ndarray:
@@ -209,7 +209,7 @@ def assemble(bound_s: float | None, tol: Sequence[float], settle: np.ndarray,
         "final_abs_error": _lst(final_err),
         "rms_error_after_settling": _lst(rms_after),
         "max_abs_error_after": (_lst(max_after_bound) if has_bound and max_after_bound is not None
-                                else [None] * 5),
+                                else [None] * len(settle)),
         "chattering_index": {"first_5s": _lst(chatter_early), "after_5s": _lst(chatter_late)},
         "max_abs_error_after_settling": _lst(max_after_settle),
         "saturation_fraction_any": _num(float(sat_any)),

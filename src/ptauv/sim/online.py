@@ -94,14 +94,14 @@ def metric_inputs(scns: Any, tol: Any = DEFAULT_TOL) -> MetricInputs:
         obs_t0=jnp.asarray([float(scn.observer.error_window_start()) for scn in scns]))
 
 
-def init(dtype: Any = jnp.float64) -> Accumulators:
-    """Accumulators before the first sample."""
-    z = jnp.zeros(5, dtype)
-    nan = jnp.full(5, jnp.nan, dtype)
-    zi = jnp.zeros(5, jnp.int64)
+def init(n: int = 5, dtype: Any = jnp.float64) -> Accumulators:
+    """Accumulators before the first sample (``n``: the vehicle's DOFs)."""
+    z = jnp.zeros(n, dtype)
+    nan = jnp.full(n, jnp.nan, dtype)
+    zi = jnp.zeros(n, jnp.int64)
     z2 = jnp.zeros(2, dtype)
     return Accumulators(jnp.asarray(0, jnp.int64), zi - 1, z, zi, nan, nan, zi, nan,
-                        jnp.full(5, -jnp.inf, dtype), zi, z, z, z, jnp.asarray(0.0, dtype),
+                        jnp.full(n, -jnp.inf, dtype), zi, z, z, z, jnp.asarray(0.0, dtype),
                         z, z, z, jnp.asarray(0, jnp.int64), z, z, z, z2, z2, z, z, z, z)
 
 

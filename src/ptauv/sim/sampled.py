@@ -48,7 +48,7 @@ def plant_period(scn: Scenario, cfg: SimConfig, x: LoopState, command: Command,
     if scn.current is not None and scn.current.varies:
         raise ValueError("plant_period: a Gauss-Markov current is not supported (constant only)")
     vc = scn.current.initial() if scn.current is not None else ()
-    meas = jnp.zeros(10) if scn.sensors is not None else ()
+    meas = jnp.zeros(2 * type(scn.vehicle).n_dof()) if scn.sensors is not None else ()
 
     def body(i: Any, x_: LoopState) -> LoopState:
         f = lambda t_, y_: closed_loop(scn, t_, y_, vc=vc, meas=meas, held=command)

@@ -26,6 +26,7 @@ from ..model.params import VehicleParams
 from ..model.references import Reference
 from ..model.sensors import SensorSet
 from ..model.thrusters import ThrusterSystem
+from ..model.vehicle import Vehicle, dof_info
 from ..paper import PAPER_ETA0_IC1
 from .config import SimConfig
 
@@ -57,15 +58,15 @@ class Scenario:
         controller_model, thrusters, current, sensors: the optional layers (:data:`LAYERS`).
     """
 
-    vehicle: VehicleParams = sub_block(VehicleParams())
+    vehicle: Vehicle = sub_block(registered=("vehicle", "auv5"))
     actuator: ActuatorParams = sub_block(ActuatorParams())
     disturbance: Disturbance = sub_block(registered=("disturbance", "sinusoidal"))
     reference: Reference = sub_block(registered=("reference", "spiral"))
     controller: Controller = sub_block(registered=("controller", "smc"))
     observer: Observer = sub_block(registered=("observer", "paper"))
     eta0: Any = param(PAPER_ETA0_IC1, units=ETA_UNITS, doc="initial η (paper eq 59, state 1)",
-                      search="smooth")
-    nu0: Any = param((0.0,) * 5, units=NU_UNITS, doc="initial ν (assumed 0)")
+                      search="smooth", dof=True)
+    nu0: Any = param((0.0,) * 5, units=NU_UNITS, doc="initial ν (assumed 0)", dof=True)
     controller_model: ModelMismatch | None = sub_block(None)
     """The controller's and observer's model of the vehicle (``None``: the exact vehicle)."""
     thrusters: ThrusterSystem | None = sub_block(None)
@@ -81,7 +82,9 @@ class Scenario:
     """The file table of ``eta0`` and ``nu0`` (and of the studies' ranges of them)."""
 
     def _validate(self) -> None:
-        check_initial_pitch(np.asarray(self.eta0)[..., 3], 90.0, "eta0[3]")
+        check_dof_lengths(self)
+        pi = type(self.vehicle).pitch_index
+        check_initial_pitch(np.asarray(self.eta0)[..., pi], 90.0, f"eta0[{pi}]")
         for name in _ORACLE_WHY:
             if getattr(self, name) is not None:
                 require_implementable(self.observer, name, "set", _ORACLE_WHY[name])
@@ -92,8 +95,9 @@ class Scenario:
                                      "with [thrusters]", "faults are per thruster there "
                                      "([thrusters.fault]); the per-DOF model would apply them "
                                      "twice")
-        for name, base in (("disturbance", Disturbance), ("reference", Reference),
-                           ("controller", Controller), ("observer", Observer)):
+        for name, base in (("vehicle", Vehicle), ("disturbance", Disturbance),
+                           ("reference", Reference), ("controller", Controller),
+                           ("observer", Observer)):
             if not isinstance(getattr(self, name), base):
                 raise ParameterError(name, type(getattr(self, name)).__name__,
                                      f"a {base.__name__} block")
@@ -136,7 +140,9 @@ def check_run(scn: Scenario, cfg: SimConfig) -> None:
     if cfg.control_period is not None:
         require_implementable(scn.observer, "simulation.control_period", cfg.control_period,
                               SAMPLED_WHY)
-    check_initial_pitch(np.asarray(scn.eta0)[..., 3], cfg.pitch_limit_deg, "initial.eta0[3]")
+    pi = type(scn.vehicle).pitch_index
+    check_initial_pitch(np.asarray(scn.eta0)[..., pi], cfg.pitch_limit_deg,
+                        f"initial.eta0[{pi}]")
 
 
 class StudyTable(NamedTuple):
@@ -206,3 +212,69 @@ def replace_at(scn: Any, path: tuple[str, ...], **changes: Any) -> Any:
         return block
     head, rest = path[0], path[1:]
     return dataclasses.replace(scn, **{head: replace_at(getattr(scn, head), rest, **changes)})
+
+
+def _dof_params(block: Any, path: tuple[str, ...] = ()) -> list[tuple[str, Param, Any]]:
+    """(file path, declaration, value) of every per-DOF parameter of ``block`` and its nested
+    blocks (``dof=True``)."""
+    out = []
+    for f in dataclasses.fields(block):
+        spec = f.metadata.get("ptauv")
+        v = getattr(block, f.name)
+        if isinstance(spec, Param) and spec.dof and v is not None:
+            out.append((".".join(path + (f.name,)), spec, v))
+        elif f.metadata.get("ptauv_block") and v is not None:
+            out += _dof_params(v, path + (f.name,))
+    return out
+
+
+def _file_path(path: str) -> str:
+    return f"initial.{path}" if path in ("eta0", "nu0") else path
+
+
+def check_length(field: str, value: Any, vehicle: Any, scalar_ok: bool = False) -> None:
+    """``value`` has one entry per DOF of ``vehicle`` (or is one number, with ``scalar_ok``);
+    otherwise a :class:`~ptauv.blocks.ParameterError` naming ``field`` and the length."""
+    n = type(vehicle).n_dof()
+    a = np.asarray(value)
+    if (a.ndim == 0 and scalar_ok) or (a.ndim > 0 and a.shape[-1] == n):
+        return
+    raise ParameterError(field, a, f"{n} values, one per DOF of the {dof_info(vehicle)} vehicle"
+                         + (" (or one for every DOF)" if scalar_ok else ""))
+
+
+def check_dof_lengths(scn: Scenario) -> None:
+    """Every per-DOF vector of the scenario has one value per DOF of its vehicle (a scalar where
+    the parameter accepts one); a :class:`~ptauv.blocks.ParameterError` names the field as
+    files write it and the length expected."""
+    for path, spec, v in _dof_params(scn):
+        check_length(_file_path(path), v, scn.vehicle, spec.scalar_ok)
+
+
+def fit_vector(v: Any, n: int) -> Any:
+    """A uniform vector (all entries equal) given ``n`` entries; any other left as it is."""
+    a = np.asarray(v, dtype=float)
+    if a.ndim == 1 and a.shape[0] != n and a.size and np.all(a == a[0]):
+        return (float(a[0]),) * n
+    return v
+
+
+def adapt_to_vehicle(block: Any, n: int) -> Any:
+    """``block`` with every per-DOF parameter still at a uniform default (the same value for
+    every DOF, e.g. a PD gain of 4) given ``n`` values; the others — the paper's faults,
+    disturbance, limits, initial state — must be given for a vehicle of another size. Files use
+    it for every block once the vehicle is known."""
+    changes: dict[str, Any] = {}
+    for f in dataclasses.fields(block):
+        spec = f.metadata.get("ptauv")
+        v = getattr(block, f.name)
+        if isinstance(spec, Param) and spec.dof and isinstance(spec.default, tuple):
+            a = np.asarray(v)
+            if len(set(spec.default)) == 1 and a.ndim == 1 and a.shape[0] != n and \
+                    np.array_equal(a, np.asarray(spec.default, dtype=float)):
+                changes[f.name] = (spec.default[0],) * n
+        elif f.metadata.get("ptauv_block") and v is not None and hasattr(v, "__dataclass_fields__"):
+            new = adapt_to_vehicle(v, n)
+            if new is not v:
+                changes[f.name] = new
+    return dataclasses.replace(block, **changes) if changes else block

@@ -29,12 +29,12 @@ class BoundaryLayerSMC(Controller):
     settling bound (:meth:`bound` is ``None``).
     """
 
-    lam: Any = param((1.0,) * 5, units="1/s", doc="surface slope Λ per DOF", gt=0)
-    K: Any = param((2.0,) * 5, units="1/s", doc="linear reaching gain K per DOF", ge=0)
+    lam: Any = param((1.0,) * 5, units="1/s", doc="surface slope Λ per DOF", gt=0, dof=True)
+    K: Any = param((2.0,) * 5, units="1/s", doc="linear reaching gain K per DOF", ge=0, dof=True)
     k_sw: Any = param((0.5,) * 5, units=("m/s²", "m/s²", "m/s²", "rad/s²", "rad/s²"),
-                      doc="switching gain k_sw per DOF", ge=0)
+                      doc="switching gain k_sw per DOF", ge=0, dof=True)
     phi: Any = param((0.05,) * 5, units=frames.NU_UNITS,
-                     doc="boundary-layer width φ per DOF", gt=0)
+                     doc="boundary-layer width φ per DOF", gt=0, dof=True)
 
     logged: ClassVar[dict[str, Logged]] = {
         "s": Logged("sliding variable s", frames.NU),

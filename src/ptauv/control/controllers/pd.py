@@ -25,8 +25,8 @@ class ComputedTorquePD(Controller):
     no predefined settling bound (:meth:`bound` is ``None``).
     """
 
-    kp: Any = param((4.0,) * 5, units="1/s²", doc="proportional gain per DOF", ge=0)
-    kd: Any = param((4.0,) * 5, units="1/s", doc="derivative gain per DOF", ge=0)
+    kp: Any = param((4.0,) * 5, units="1/s²", doc="proportional gain per DOF", ge=0, dof=True)
+    kd: Any = param((4.0,) * 5, units="1/s", doc="derivative gain per DOF", ge=0, dof=True)
 
     def init_state(self, sig: Signals, vehicle: VehicleParams) -> tuple[()]:
         return ()

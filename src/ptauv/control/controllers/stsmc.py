@@ -38,11 +38,11 @@ class SuperTwistingSMC(Controller):
     initial state (:meth:`bound` is ``None``).
     """
 
-    lam: Any = param((1.0,) * 5, units="1/s", doc="surface slope Λ per DOF", gt=0)
+    lam: Any = param((1.0,) * 5, units="1/s", doc="surface slope Λ per DOF", gt=0, dof=True)
     k1: Any = param((1.5 * math.sqrt(_L),) * 5, doc="gain k1 of sig^{1/2}(s) (units √(m/s³))",
-                    ge=0)
+                    ge=0, dof=True)
     k2: Any = param((1.1 * _L,) * 5, units=("m/s³", "m/s³", "m/s³", "rad/s³", "rad/s³"),
-                    doc="gain k2 of the integrated sign(s)", ge=0)
+                    doc="gain k2 of the integrated sign(s)", ge=0, dof=True)
 
     logged: ClassVar[dict[str, Logged]] = {
         "s": Logged("sliding variable s", frames.NU),

@@ -40,7 +40,7 @@ class PaperObserver(Observer):
     k3: Any = param(5.0, units="1/s", doc="observer gain k3 (paper Case 1)", gt=0)
     T_c0: Any = param(PAPER_T_C0, units="s", doc="observer predefined time (assumed 2 s)", gt=0)
     p1: Any = param(PAPER_P1, doc="exponent (assumed 7/13)", gt=0, lt=1)
-    zeta_hat0: Any = param((0.0,) * 5, units=FORCE_UNITS, doc="initial estimate ζ̂(0) (paper: 0)")
+    zeta_hat0: Any = param((0.0,) * 5, units=FORCE_UNITS, doc="initial estimate ζ̂(0) (paper: 0)", dof=True)
 
     oracle: ClassVar[bool] = True
 

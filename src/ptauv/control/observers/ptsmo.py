@@ -33,8 +33,8 @@ class PTSMObserver(Observer):
     p_o: Any = param(0.5, doc="exponent", gt=0, lt=1, tune=True)
     T_o: Any = param(1.0, units="s", doc="predefined time of the momentum error", gt=0,
                   tune=True)
-    L_o: Any = param(40.0, units="N", doc="switching gain (should exceed sup|f_l|)", ge=0,
-                  tune=True)
+    L_o: Any = param(40.0, units="N", doc="switching gain (should exceed sup|f_l|): one for "
+                     "every DOF, or one per DOF", ge=0, tune=True, dof=True, scalar_ok=True)
     T_lp: Any = param(0.05, units="s", doc="low-pass time constant", gt=0)
 
     def init_state(self, sig_: Signals, veh: VehicleParams) -> dict[str, Array]:

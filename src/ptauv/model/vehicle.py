@@ -1,0 +1,83 @@
+"""The vehicle interface (registry kind ``vehicle``): a block that owns its degrees of freedom —
+their names and units, its kinematics η̇ = J(η)ν and its kinetics M ν̇ + C(ν)ν + D(ν)ν + g(η) = τ.
+
+Two kinds ship: ``auv5``, the paper's 5-DOF vehicle (:class:`~ptauv.model.params.VehicleParams`,
+the default), and ``rigid6``, a general 6-DOF rigid body (:class:`~ptauv.model.rigid_body.
+RigidBody6`). Everything per DOF — limits, faults, disturbances, references, gains, tolerances,
+sensors, thrusters, the logged coordinates — follows the scenario's vehicle: a vector of the
+wrong length is refused naming the field and the length expected
+(:func:`ptauv.sim.scenario.check_dof_lengths`).
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import Any, ClassVar
+
+from jax import Array
+
+
+class Vehicle(abc.ABC):
+    """Base class of vehicle blocks. Class attributes: ``dof_names`` (η components, NED position
+    then attitude), ``body_names`` (ν components), ``eta_units``, ``nu_units``, ``force_units``
+    (per component), ``pitch_index`` (θ's index in η, for the pitch limit)."""
+
+    kind: ClassVar[str]
+    dof_names: ClassVar[tuple[str, ...]]
+    body_names: ClassVar[tuple[str, ...]]
+    eta_units: ClassVar[tuple[str, ...]]
+    nu_units: ClassVar[tuple[str, ...]]
+    force_units: ClassVar[tuple[str, ...]]
+    pitch_index: ClassVar[int]
+
+    @classmethod
+    def n_dof(cls) -> int:
+        """The number of degrees of freedom (length of η, ν and τ)."""
+        return len(cls.dof_names)
+
+    @classmethod
+    def measurement_names(cls) -> tuple[str, ...]:
+        """The measurement vector's components: η, then ν (over ground)."""
+        return cls.dof_names + cls.body_names
+
+    @classmethod
+    def default_tolerance(cls) -> tuple[float, ...]:
+        """The settling tolerance per DOF when a scenario gives none: 1 cm for positions,
+        0.005 rad for angles (SPEC 9)."""
+        return tuple(0.01 if u == "m" else 0.005 for u in cls.eta_units)
+
+    @abc.abstractmethod
+    def M_mul(self, x: Array) -> Array:
+        """M x: the inertia matrix (rigid body and added mass) times a body-frame vector."""
+
+    @abc.abstractmethod
+    def M_inv_mul(self, x: Array) -> Array:
+        """M⁻¹ x: a body-frame force [N, N·m] → acceleration [m/s², rad/s²]."""
+
+    @abc.abstractmethod
+    def nominal_forces(self, tr: Any, nu: Array) -> Array:
+        """C(ν)ν + D(ν)ν + g(η) [N, N·m] (body frame): the known forces the input must
+        overcome; ``tr``: sin/cos of the attitude (:func:`ptauv.model.plant.trig`)."""
+
+    @abc.abstractmethod
+    def kinetic_energy(self, nu: Array) -> Array:
+        """½ νᵀ M ν [J]."""
+
+    @abc.abstractmethod
+    def potential_energy(self, eta: Array) -> Array:
+        """The restoring potential U(η) [J] with dU/dt = νᵀ g(η)."""
+
+    @abc.abstractmethod
+    def with_model_error(self, mismatch: Any) -> Vehicle:
+        """The vehicle as a controller with the relative errors of ``mismatch``
+        (:class:`~ptauv.model.mismatch.ModelMismatch`) models it."""
+
+    def lift_reference(self, sample: tuple[Array, Array, Array], reference: Any
+                       ) -> tuple[Array, Array, Array]:
+        """A reference's (η_d, η̇_d, η̈_d) in this vehicle's DOFs (the identity by default)."""
+        return sample
+
+
+def dof_info(vehicle: Any) -> str:
+    """``auv5 (x, y, z, theta, psi)``, for messages."""
+    return f"{type(vehicle).kind} ({', '.join(type(vehicle).dof_names)})"
