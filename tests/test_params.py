@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ptauv import ActuatorParams, FaultSchedule, ParameterError, SimConfig, VehicleParams
+from ptauv import ActuatorParams, Scenario, FaultSchedule, ParameterError, SimConfig, VehicleParams
 from ptauv.model.actuators import applied_input, lumped_disturbance, solve_fault_loop
 
 
@@ -11,7 +11,8 @@ def test_defaults_and_provenance():
     v = VehicleParams()
     assert v.m == 30.0 and v.Y_vdot == -67.7 and v.N_rr == -115.06
     np.testing.assert_allclose(v.mass_vector(), [37.14, 97.7, 90.63, 5.948, 5.948])
-    assert set(VehicleParams.PROVENANCE) == set(v.to_dict())
+    assert set(VehicleParams.PROVENANCE) == set(v.to_dict()) - {"kind"}
+    assert v.to_dict()["kind"] == "auv5"
     assert "assumed" in VehicleParams.PROVENANCE["z_B"]
 
 
@@ -52,8 +53,9 @@ def test_fault_negative_k_and_ramp_rejected():
         FaultSchedule(k=(-0.1, 0, 0, 0, 0))
     with pytest.raises(ParameterError, match="ramp = "):
         FaultSchedule(ramp=(0, 0, -1.0, 0, 0))
-    with pytest.raises(ParameterError, match="5 values"):
-        FaultSchedule(k=(0.1, 0.1))
+    bad = ActuatorParams(fault=FaultSchedule(k=(0.1, 0.1)))  # the length is the vehicle's
+    with pytest.raises(ParameterError, match=r"actuator\.fault\.k = .*5 values, one per DOF"):
+        Scenario(actuator=bad)
 
 
 def test_negative_limits_rejected():

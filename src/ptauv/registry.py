@@ -40,10 +40,12 @@ from typing import Any, TypeVar
 
 T = TypeVar("T", bound=type)
 
-KINDS: tuple[str, ...] = ("controller", "observer", "aux", "sensor", "reference", "disturbance")
+KINDS: tuple[str, ...] = ("vehicle", "controller", "observer", "aux", "sensor", "reference",
+                          "disturbance")
 ENTRY_POINT_GROUP = "ptauv.blocks"
 
 BUILTIN: dict[str, tuple[str, ...]] = {
+    "vehicle": ("ptauv.model.params", "ptauv.model.rigid_body"),
     "controller": ("ptauv.control.controllers",),
     "observer": ("ptauv.control.observers",),
     "aux": ("ptauv.control.auxiliary",),
@@ -55,6 +57,7 @@ BUILTIN: dict[str, tuple[str, ...]] = {
 module."""
 
 BASES: dict[str, tuple[str, str]] = {
+    "vehicle": ("ptauv.model.vehicle", "Vehicle"),
     "controller": ("ptauv.control.base", "Controller"),
     "observer": ("ptauv.control.base", "Observer"),
     "aux": ("ptauv.control.base", "AuxSystem"),

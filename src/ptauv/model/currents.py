@@ -72,7 +72,6 @@ class OceanCurrent:
 
 def _rt(tr: Any, vc: Array) -> Array:
     from .plant import J_inv_mul
-
     from .rigid_body import Trig6
 
     pad = 3 if isinstance(tr, Trig6) else 2  # the angular components of the vehicle's ν

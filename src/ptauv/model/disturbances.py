@@ -69,7 +69,8 @@ class SinusoidalDisturbance(Disturbance):
     omega: Any = param((0.6, 0.5, 0.4, 0.3, 0.1), units="rad/s", doc="angular frequency", dof=True)
     phase: Any = param((0.0, 0.0, 0.0, math.pi / 2, 0.0), units="rad", doc="phase",
                        search="smooth", dof=True)
-    offset: Any = param((0.0, 0.0, 0.0, 0.0, 0.0), units=FORCE_UNITS, doc="constant offset", dof=True)
+    offset: Any = param((0.0, 0.0, 0.0, 0.0, 0.0), units=FORCE_UNITS, doc="constant offset",
+                        dof=True)
 
     @classmethod
     def zero(cls) -> SinusoidalDisturbance:

@@ -27,7 +27,8 @@ class ModelMismatch:
     c · (1 + error/100). Order: surge, sway, heave, pitch, yaw."""
 
     added_mass: Any = param((0.0,) * 5, doc="error on X_u̇, Y_v̇, Z_ẇ, M_q̇, N_ṙ", **_PCT, dof=True)
-    linear_damping: Any = param((0.0,) * 5, doc="error on X_u, Y_v, Z_w, M_q, N_r", **_PCT, dof=True)
+    linear_damping: Any = param((0.0,) * 5, doc="error on X_u, Y_v, Z_w, M_q, N_r", **_PCT,
+                                dof=True)
     quadratic_damping: Any = param((0.0,) * 5, doc="error on X_|u|u, Y_|v|v, Z_|w|w, M_|q|q, "
                                    "N_|r|r", **_PCT, dof=True)
     z_B: Any = param(0.0, doc="error on the buoyancy-centre offset z_B", **_PCT)

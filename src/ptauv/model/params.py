@@ -162,7 +162,12 @@ class VehicleParams(Vehicle):
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> VehicleParams:
-        """Build from a mapping; unknown keys are rejected with the list of known ones."""
+        """Build from a mapping; unknown keys are rejected with the list of known ones (a
+        ``kind`` key, as :meth:`to_dict` writes it, must name this vehicle)."""
+        data = dict(data)
+        kind = data.pop("kind", cls.kind)
+        if kind != cls.kind:
+            raise ParameterError("vehicle.kind", kind, f"'{cls.kind}' for {cls.__name__}")
         known = set(cls.field_names())
         unknown = sorted(set(data) - known)
         if unknown:

@@ -2,8 +2,9 @@
 
 A :class:`SensorSet` is the set of registered measurement channels (registry kind ``sensor``,
 one module each in ``ptauv/model/sensor_channels/``) and a noise seed. A channel measures some
-components of the measurement vector [x, y, z, θ, ψ, u, v, w, q, r] (:data:`ptauv.frames.
-MEASUREMENT_NAMES`: η, and ν over ground) at a rate [Hz], with Gaussian white noise (σ per
+components of the vehicle's measurement vector (η then ν over ground: [x, y, z, θ, ψ, u, v, w,
+q, r] for the paper's 5-DOF vehicle (:data:`ptauv.frames.MEASUREMENT_NAMES`), [x, y, z, φ, θ, ψ,
+u, v, w, p, q, r] for a 6-DOF one) at a rate [Hz], with Gaussian white noise (σ per
 component) and a constant bias. Sample j of a channel is taken at the first integration step k
 with k ≥ j·n_c (n_c = the channel's period in whole steps, at least 1): the true value at that
 step plus bias plus σ·w, w ~ N(0, I) drawn from ``fold_in(fold_in(key(seed), channel.key), j)``,
@@ -13,7 +14,9 @@ every step. The metrics use the true state.
 The default set (``SensorSet()``: every registered channel with its defaults) is the one the
 issue proposes for a small AUV: acoustic (USBL/LBL) position 1 Hz, σ = 0.3 m; pressure depth
 10 Hz, σ = 0.02 m; AHRS attitude 100 Hz, σ = 0.2°; DVL velocity 5 Hz, σ = 0.01 m/s; gyro 100 Hz,
-σ = 0.1 °/s; no bias. These are representative orders of magnitude for such sensors (USBL fixes
+σ = 0.1 °/s; no bias. On a 6-DOF vehicle two more channels measure roll φ (AHRS, 100 Hz,
+σ = 0.2°) and roll rate p (gyro, 100 Hz, σ = 0.1 °/s); the 5-DOF vehicle has neither component
+and ignores them. These are representative orders of magnitude for such sensors (USBL fixes
 of decimetres to a metre, centimetre-level pressure depth, AHRS attitude of a few tenths of a
 degree, DVL velocity of millimetres to a centimetre per second, MEMS gyro noise of a tenth of a
 degree per second), not a particular product's datasheet.
@@ -42,7 +45,7 @@ class SensorChannel:
 
     Class attributes: ``measures`` (the components it measures, names from
     :data:`~ptauv.frames.MEASUREMENT_NAMES`, contiguous and in that order) and ``key`` (its
-    index in the noise key, unique among channels: the built-ins use 0–4). Fields: ``rate``
+    index in the noise key, unique among channels: the built-ins use 0–6). Fields: ``rate``
     [Hz], ``sigma`` and ``bias`` (one value per measured component; a scalar for one component)
     and ``enabled``. Enabled channels must measure disjoint components."""
 

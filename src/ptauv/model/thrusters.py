@@ -258,7 +258,8 @@ class ThrusterSystem:
     f_min: Any = param(0.0, units="N", doc="lowest thrust per thruster")
     f_max: Any = param(0.0, units="N", doc="highest thrust per thruster")
     priority: Any = param((1.0, 1.0, 1.0, 1.0, 1.0), gt=0, doc="DOF priorities Q of the "
-                          "allocation's first stage (larger: that DOF's error weighs more)", dof=True)
+                          "allocation's first stage (larger: that DOF's error weighs more)",
+                          dof=True)
     weight: Any = param(1.0, gt=0, doc="thrust weights W of the second stage")
     time_constant: Any = param(0.0, units="s", ge=0, doc="first-order time constant "
                                "per thruster (0: instantaneous)")

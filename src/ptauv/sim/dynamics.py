@@ -133,8 +133,7 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any =
         f_l = tau_thr - tau_sat + d
     F_r = F_known + f_l if scn.observer.oracle else F_known
     tau_act = tau_sat + f_l
-    mvec = veh.mass_vector()
-    nud = (tau_act - nominal_forces(veh, tr, nu)) / mvec
+    nud = veh.M_inv_mul(tau_act - nominal_forces(veh, tr, nu))
     eta_dot = J_mul(tr, nu_g)  # = J ν_r + [V_c; 0; 0] with a current
     if current:  # the disturbance as the controller's model of the ground velocity sees it
         nud_g = ground_acceleration(eta, eta_dot, nud, vc)

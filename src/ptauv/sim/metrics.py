@@ -36,7 +36,8 @@ def effective_tol(scn: Any, tol: Sequence[float] = DEFAULT_TOL) -> np.ndarray:
     sensors = getattr(scn, "sensors", None)
     if sensors is None:
         return t
-    return np.maximum(t, 3.0 * np.asarray(sensors.sigma_eta(), dtype=float))
+    names = type(scn.vehicle).measurement_names()
+    return np.maximum(t, 3.0 * np.asarray(sensors.sigma_eta(names), dtype=float))
 
 
 def settling_time(t: np.ndarray, err: np.ndarray, tol: Sequence[float] = DEFAULT_TOL

@@ -37,7 +37,8 @@ class NonsingularFastTerminalSMC(Controller):
 
     alpha: Any = param((1.0,) * 5, units=("m^(1-γ1)",) * 3 + ("rad^(1-γ1)",) * 2,
                        doc="weight α of sig^{γ1}(e)", gt=0, dof=True)
-    beta: Any = param((1.0,) * 5, doc="weight β of sig^{γ2}(ė) (units s^γ2 m^(1-γ2))", gt=0, dof=True)
+    beta: Any = param((1.0,) * 5, doc="weight β of sig^{γ2}(ė) (units s^γ2 m^(1-γ2))", gt=0,
+                      dof=True)
     gamma1: Any = param(2.0, doc="exponent γ1 (> γ2)", gt=1)
     gamma2: Any = param(1.5, doc="exponent γ2 (1 < γ2 < 2)", gt=1, lt=2)
     k1: Any = param((1.0,) * 5, units="1/s", doc="linear reaching gain k1", ge=0, dof=True)

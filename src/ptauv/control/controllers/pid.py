@@ -34,7 +34,8 @@ class ComputedTorquePID(Controller):
     −1.5 rad/s: K_d = 3λ, K_p = 3λ², K_i = λ³. No settling bound (:meth:`bound` is ``None``).
     """
 
-    kp: Any = param((3 * _LAM**2,) * 5, units="1/s²", doc="proportional gain K_p per DOF", ge=0, dof=True)
+    kp: Any = param((3 * _LAM**2,) * 5, units="1/s²", doc="proportional gain K_p per DOF", ge=0,
+                    dof=True)
     kd: Any = param((3 * _LAM,) * 5, units="1/s", doc="derivative gain K_d per DOF", ge=0, dof=True)
     ki: Any = param((_LAM**3,) * 5, units="1/s³", doc="integral gain K_i per DOF", ge=0, dof=True)
     T_t: Any = param(1.0, units="s", doc="anti-windup tracking time T_t", gt=0)

@@ -24,12 +24,12 @@ class NDObserver(Observer):
     k1: Any = param(5.0, units="1/s", doc="convergence rate", gt=0, tune=True)
 
     def init_state(self, sig_: Signals, veh: VehicleParams) -> dict[str, Array]:
-        return {"w": veh.mass_vector() * sig_.nu}
+        return {"w": veh.M_mul(sig_.nu)}
 
     def estimate(self, st: dict[str, Array], sig_: Signals, veh: VehicleParams) -> Array:
-        return -self.k1 * (st["w"] - veh.mass_vector() * sig_.nu)
+        return -self.k1 * (st["w"] - veh.M_mul(sig_.nu))
 
     def state_derivative(self, st: dict[str, Array], sig_: Signals, veh: VehicleParams,
                          tau_sat: Array, f_l_true: Array) -> dict[str, Array]:
-        zeta_a = self.k1 * (st["w"] - veh.mass_vector() * sig_.nu)
+        zeta_a = self.k1 * (st["w"] - veh.M_mul(sig_.nu))
         return {"w": tau_sat - nominal_forces(veh, sig_.tr, sig_.nu) - zeta_a}

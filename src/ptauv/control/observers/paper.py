@@ -40,7 +40,8 @@ class PaperObserver(Observer):
     k3: Any = param(5.0, units="1/s", doc="observer gain k3 (paper Case 1)", gt=0)
     T_c0: Any = param(PAPER_T_C0, units="s", doc="observer predefined time (assumed 2 s)", gt=0)
     p1: Any = param(PAPER_P1, doc="exponent (assumed 7/13)", gt=0, lt=1)
-    zeta_hat0: Any = param((0.0,) * 5, units=FORCE_UNITS, doc="initial estimate ζ̂(0) (paper: 0)", dof=True)
+    zeta_hat0: Any = param((0.0,) * 5, units=FORCE_UNITS, doc="initial estimate ζ̂(0) (paper: 0)",
+                           dof=True)
 
     oracle: ClassVar[bool] = True
 
@@ -48,10 +49,10 @@ class PaperObserver(Observer):
         return float(self.T_c0)
 
     def init_state(self, sig_: Signals, veh: VehicleParams) -> dict[str, Array]:
-        return {"w": veh.mass_vector() * sig_.nu, "zeta_hat": jnp.asarray(self.zeta_hat0) + 0.0}
+        return {"w": veh.M_mul(sig_.nu), "zeta_hat": jnp.asarray(self.zeta_hat0) + 0.0}
 
     def _zeta_a(self, st: dict[str, Array], sig_: Signals, veh: VehicleParams) -> Array:
-        return self.k1 * (st["w"] - veh.mass_vector() * sig_.nu)
+        return self.k1 * (st["w"] - veh.M_mul(sig_.nu))
 
     def estimate(self, st: dict[str, Array], sig_: Signals, veh: VehicleParams) -> Array:
         return self._zeta_a(st, sig_, veh) - st["zeta_hat"]  # + f_l, added by the simulator
@@ -59,8 +60,7 @@ class PaperObserver(Observer):
     def _zeta_hat_dot(self, st: dict[str, Array], sig_: Signals, veh: VehicleParams,
                       zeta_a: Array, gamma_dot: Array) -> Array:
         zt = zeta_a - st["zeta_hat"]
-        mvec = veh.mass_vector()
-        damp = 0.5 * J_T_mul(sig_.tr, M_eta_inv_mul(veh, sig_.tr, zt)) / mvec
+        damp = veh.M_inv_mul(0.5 * J_T_mul(sig_.tr, M_eta_inv_mul(veh, sig_.tr, zt)))
         c = 15.0 ** (self.p1 / 2.0)
         return (-self.k2 * self.k3 * st["zeta_hat"] + gamma_dot / self.k2
                 + self.k3 * self.k2 * zeta_a + damp + pt_term(zt, self.T_c0, self.p1, c))

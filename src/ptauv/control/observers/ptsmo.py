@@ -38,14 +38,14 @@ class PTSMObserver(Observer):
     T_lp: Any = param(0.05, units="s", doc="low-pass time constant", gt=0)
 
     def init_state(self, sig_: Signals, veh: VehicleParams) -> dict[str, Array]:
-        return {"p_hat": veh.mass_vector() * sig_.nu, "F_r": jnp.zeros_like(sig_.nu)}
+        return {"p_hat": veh.M_mul(sig_.nu), "F_r": jnp.zeros_like(sig_.nu)}
 
     def estimate(self, st: dict[str, Array], sig_: Signals, veh: VehicleParams) -> Array:
         return st["F_r"]
 
     def state_derivative(self, st: dict[str, Array], sig_: Signals, veh: VehicleParams,
                          tau_sat: Array, f_l_true: Array) -> dict[str, Array]:
-        e = veh.mass_vector() * sig_.nu - st["p_hat"]
+        e = veh.M_mul(sig_.nu) - st["p_hat"]
         c = 5.0 ** (self.p_o / 2.0)
         v = self.k_o * e + pt_term(e, self.T_o, self.p_o, c) + self.L_o * jnp.sign(e)
         return {"p_hat": tau_sat - nominal_forces(veh, sig_.tr, sig_.nu) + v,
