@@ -41,7 +41,7 @@ def _candidates() -> list[tuple[tuple[str, ...], dict | None, object]]:
             out.extend((path, table, v) for v in bad)
         else:
             for v in bad[:4] + _violations(spec):
-                for i in (0, 3):
+                for i in sorted({0, min(3, spec.size - 1)}):  # 3 vectors have no [3]
                     out.append((path + (i,), table, v))
             out.append((path, table, [0.1, 0.2]))
             out.append((path, table, "text"))

@@ -6,7 +6,8 @@ import pytest
 
 import ptauv
 from ptauv.blocks import ParameterError
-from ptauv.model.mismatch import ADDED_MASS, LINEAR_DAMPING, QUADRATIC_DAMPING, ModelMismatch
+from ptauv.model.mismatch import ModelMismatch
+from ptauv.model.params import ADDED_MASS, LINEAR_DAMPING, QUADRATIC_DAMPING
 from ptauv.scenario import ScenarioError, load_scenario, parse_scenario
 from ptauv.sim.metrics import settling_time
 from ptauv.sim.results import series, simulate

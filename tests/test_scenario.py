@@ -74,7 +74,7 @@ def test_base_file_and_kind_replacement(tmp_path):
     ("[simulation]\ndt = -0.001\n", ["simulation.dt", "-0.001", "greater than 0"]),
     ("[actuator.fault]\nk = [0.2, 1.0, 0, 0, 0]\n", ["actuator.fault.k.1", "1.0", "less than 1"]),
     ("[actuator]\ntau_max = [50, 100, -1, 50, 50]\n", ["actuator.tau_max.2", "greater than 0"]),
-    ("[actuator.fault]\nk = [0.2, 0.1]\n", ["actuator.fault.k", "at least 5"]),
+    ("[actuator.fault]\nk = [0.2, 0.1]\n", ["actuator.fault.k", "5 values, one per DOF"]),
     ("[controller]\nT_s = 0\n", ["controller.T_s", "greater than 0"]),
     ("[controller]\np2 = 1.5\n", ["controller.p2", "less than 1"]),
     ("[controller]\naux = \"magic\"\n", ["controller.aux", "magic", "paper"]),

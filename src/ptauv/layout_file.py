@@ -18,6 +18,13 @@ or an allocation matrix (rows surge, sway, heave, pitch, yaw; one column per thr
     f_min = [-30, -30, -50]
     f_max = [45, 45, 50]
 
+Optional keys: ``dofs`` (5, the paper's vehicle, the default; or 6: the layout is for a 6-DOF
+vehicle, and ``ptauv thrusters`` analyses its roll row too; a matrix then has 6 rows, roll
+before pitch) and ``tau_max`` (the per-DOF box ``ptauv thrusters`` analyses, one value per
+DOF; default the paper's τ_max, which exists for 5 DOFs only). In a scenario the vehicle
+decides: a thruster list is used with all six rows on a 6-DOF vehicle and refused on the 5-DOF
+one when it makes a roll moment.
+
 Shipped layouts (``ptauv thrusters auv8``) live in ``ptauv/layouts``.
 """
 
@@ -26,7 +33,7 @@ from __future__ import annotations
 import dataclasses
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError, create_model, model_validator
 
@@ -53,6 +60,9 @@ class ThrusterEntry(Strict):
 class LayoutFile(Strict):
     name: str = "layout"
     description: str = ""
+    dofs: Literal[5, 6] = Field(5, description="the DOFs of the vehicle the layout is for")
+    tau_max: list[Annotated[float, Field(gt=0, allow_inf_nan=False)]] | None = Field(
+        None, description="the per-DOF box ptauv thrusters analyses [N, N·m]")
     thruster: list[ThrusterEntry] = []
     matrix: list[list[Fin]] | None = None
     f_min: list[Fin] | None = None
@@ -65,6 +75,9 @@ class LayoutFile(Strict):
                              "not both and not neither")
         if self.matrix is not None and (self.f_min is None or self.f_max is None):
             raise ValueError("matrix needs f_min and f_max (one value per column)")
+        if self.tau_max is not None and len(self.tau_max) != self.dofs:
+            raise ValueError(f"tau_max has {len(self.tau_max)} values; the layout is for "
+                             f"{self.dofs} DOFs (dofs = {self.dofs}): one per DOF")
         return self
 
 
@@ -74,8 +87,10 @@ def layout_names() -> list[str]:
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
 
 
-def layout_from_dict(raw: dict[str, Any], source: str = "<dict>") -> ThrusterLayout:
-    """Validate a layout mapping (:class:`ThrusterError` naming the field on failure)."""
+def layout_from_dict(raw: dict[str, Any], source: str = "<dict>", n_dof: int | None = None
+                     ) -> ThrusterLayout:
+    """Validate a layout mapping (:class:`ThrusterError` naming the field on failure) for a
+    vehicle of ``n_dof`` DOFs (None: the file's ``dofs``)."""
     try:
         spec = LayoutFile.model_validate(raw)
     except ValidationError as exc:
@@ -85,28 +100,34 @@ def layout_from_dict(raw: dict[str, Any], source: str = "<dict>") -> ThrusterLay
             msg = err["msg"].removeprefix("Value error, ")
             lines.append(f"  {loc or 'layout'} = {err.get('input')!r}: {msg}")
         raise ThrusterError("\n".join(lines)) from None
+    n = spec.dofs if n_dof is None else n_dof
+    box = tuple(spec.tau_max) if spec.tau_max is not None and n == spec.dofs else None
     try:
         if spec.matrix is not None:
-            return ThrusterLayout.from_matrix(spec.matrix, spec.f_min or [], spec.f_max or [])
-        return ThrusterLayout.from_thrusters([
-            Thruster(t.name, tuple(t.position), tuple(t.direction), t.f_min, t.f_max,
-                     t.time_constant, t.rate_limit) for t in spec.thruster])
+            lay = ThrusterLayout.from_matrix(spec.matrix, spec.f_min or [], spec.f_max or [],
+                                             n_dof=n)
+        else:
+            lay = ThrusterLayout.from_thrusters([
+                Thruster(t.name, tuple(t.position), tuple(t.direction), t.f_min, t.f_max,
+                         t.time_constant, t.rate_limit) for t in spec.thruster], n_dof=n)
     except ThrusterError as exc:
         raise ThrusterError(f"invalid thruster layout {source}: {exc}") from None
+    return dataclasses.replace(lay, tau_max=box)
 
 
-def load_layout(ref: str | Path) -> ThrusterLayout:
-    """A shipped layout by name, or a layout file."""
+def load_layout(ref: str | Path, n_dof: int | None = None) -> ThrusterLayout:
+    """A shipped layout by name, or a layout file, for a vehicle of ``n_dof`` DOFs (None: the
+    file's ``dofs``)."""
     import tomllib
 
     if str(ref) in layout_names():
         text = (resources.files("ptauv") / "layouts" / f"{ref}.toml").read_text()
-        return layout_from_dict(tomllib.loads(text), f"'{ref}'")
+        return layout_from_dict(tomllib.loads(text), f"'{ref}'", n_dof)
     path = Path(ref)
     if not path.is_file():
         raise ThrusterError(f"no layout file or shipped layout named '{ref}'; shipped: "
                             f"{', '.join(layout_names())}")
-    return layout_from_dict(read_toml(path, "layout", ThrusterError), str(path))
+    return layout_from_dict(read_toml(path, "layout", ThrusterError), str(path), n_dof)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -127,7 +148,7 @@ def _declared(name: str, per_thruster: bool = True) -> tuple[Any, Any]:
     spec = spec_of(next(f for f in dataclasses.fields(ThrusterSystem) if f.name == name))
     desc = spec.doc + (f" [{spec.unit_text()}]" if spec.unit_text() else "")
     elem = Annotated[float, Field(allow_inf_nan=False, **spec.bounds())]
-    if per_thruster:
+    if per_thruster or spec.dof:  # per thruster, or per DOF of the vehicle (checked later)
         return list[elem] | None, Field(None, description=desc)
     if spec.size:
         return (Annotated[list[elem], Field(min_length=spec.size, max_length=spec.size)],
@@ -168,9 +189,9 @@ ThrustersTable = create_model(
     fault=(ThrusterFaultTable, Field(default_factory=ThrusterFaultTable)))
 
 
-def thruster_system(raw: Any, source: str = "[thrusters]") -> Any:
+def thruster_system(raw: Any, source: str = "[thrusters]", n_dof: int = 5) -> Any:
     """The :class:`~ptauv.model.thrusters.ThrusterSystem` of a scenario's ``[thrusters]``
-    table (:class:`ThrusterError` naming the field)."""
+    table for a vehicle of ``n_dof`` DOFs (:class:`ThrusterError` naming the field)."""
     import numpy as np
 
     from .blocks import ParameterError
@@ -187,13 +208,16 @@ def thruster_system(raw: Any, source: str = "[thrusters]") -> Any:
             lines.append(f"  {loc} = {err.get('input')!r}: {msg}")
         raise ThrusterError("\n".join(lines)) from None
     if t.layout is not None:
-        lay = load_layout(t.layout)
+        lay = load_layout(t.layout, n_dof)
     else:
         lay = layout_from_dict({k: v for k, v in (("thruster", [e.model_dump() for e in
                                                                 t.thruster] or None),
                                                   ("matrix", t.matrix), ("f_min", t.f_min),
                                                   ("f_max", t.f_max)) if v is not None},
-                               "[thrusters]")
+                               "[thrusters]", n_dof)
+    if t.priority is not None and len(t.priority) != n_dof:
+        raise ThrusterError(f"  thrusters.priority = {t.priority!r}: {n_dof} values, one per "
+                            "DOF of the vehicle")
     n = lay.n
     if t.names is not None:
         if len(t.names) != n:
@@ -201,7 +225,8 @@ def thruster_system(raw: Any, source: str = "[thrusters]") -> Any:
         import dataclasses
 
         lay = dataclasses.replace(lay, names=tuple(t.names))
-    kw: dict[str, Any] = {"priority": np.asarray(t.priority), "fault_aware": t.fault_aware,
+    priority = np.ones(n_dof) if t.priority is None else np.asarray(t.priority, dtype=float)
+    kw: dict[str, Any] = {"priority": priority, "fault_aware": t.fault_aware,
                           "detection_delay": t.detection_delay}
     for name in ("weight", "time_constant", "rate_limit"):
         v = getattr(t, name)
@@ -247,18 +272,22 @@ def thrusters_table(th: Any) -> dict[str, Any]:
 def render_layout(name: str, lay: ThrusterLayout, tau_max: Any, failures: int) -> str:
     """``ptauv thrusters``: the allocation matrix, the thrust limits, λ* and the per-DOF axis
     intercepts, healthy and after every failure of up to ``failures`` thrusters (plain text:
-    tables must not wrap)."""
+    tables must not wrap). ``tau_max``: the box, one value per row of the layout's B."""
     import numpy as np
 
-    from .model.thrusters import failure_table
+    from .model.thrusters import ROW_NAMES, ROW_SYMBOLS, failure_table
 
     tau_max = np.asarray(tau_max, dtype=float)
-    L = [f"layout {name}: {lay.n} thrusters; box tau_max = {tau_max.tolist()} "
-         "(X, Y, Z [N]; M, N [N·m])"]
+    m = lay.n_dof
+    sym = ROW_SYMBOLS[m]
+    forces = ", ".join(sym[:3])
+    moments = ", ".join(sym[3:])
+    L = [f"layout {name}: {lay.n} thrusters, {m} DOFs; box tau_max = {tau_max.tolist()} "
+         f"({forces} [N]; {moments} [N·m])"]
     w = max(8, *(len(nm) for nm in lay.names))
-    L.append("\nB (rows X Y Z M N; columns: thrusters; force or moment per N of thrust):")
+    L.append(f"\nB (rows {' '.join(sym)}; columns: thrusters; force or moment per N of thrust):")
     L.append(" " * 9 + " ".join(f"{nm:>{w}}" for nm in lay.names))
-    for i, r in enumerate(("surge X", "sway Y", "heave Z", "pitch M", "yaw N")):
+    for i, r in enumerate(ROW_NAMES[m]):
         L.append(f"{r:<9}" + " ".join(f"{v + 0.0:>{w}.3f}" for v in lay.B[i]))
     L.append(f"{'f_min':<9}" + " ".join(f"{v:>{w}.1f}" for v in lay.f_min))
     L.append(f"{'f_max':<9}" + " ".join(f"{v:>{w}.1f}" for v in lay.f_max))
@@ -268,10 +297,10 @@ def render_layout(name: str, lay: ThrusterLayout, tau_max: Any, failures: int) -
     rows = failure_table(lay, tau_max, failures)
     fw = max(14, *(len(", ".join(r["failed"])) for r in rows))
     L.append(f"\n{'failed':<{fw}} rank  lambda*  " + "  ".join(f"{d + ' −/+':>11}"
-                                                           for d in ("X", "Y", "Z", "M", "N")))
+                                                           for d in sym))
     for row in rows:
         ic = row["intercepts"]
         L.append(f"{', '.join(row['failed']) or 'none (healthy)':<{fw}} {row['rank']:>4}  "
                  f"{row['lambda_star']:>7.3f}  "
-                 + "  ".join(f"{ic[i, 0]:>5.2f}/{ic[i, 1]:<5.2f}" for i in range(5)))
+                 + "  ".join(f"{ic[i, 0]:>5.2f}/{ic[i, 1]:<5.2f}" for i in range(m)))
     return "\n".join(L)

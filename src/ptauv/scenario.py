@@ -207,7 +207,9 @@ def validate(data: Mapping[str, Any], source: str = "<dict>",
             continue
         if table in LAYER_CODECS:
             try:
-                layers[table] = LAYER_CODECS[table][0](data[table])
+                veh = built.get("vehicle")
+                layers[table] = LAYER_CODECS[table][0](
+                    data[table], n_dof=5 if veh is None else type(veh).n_dof())
             except ThrusterError as exc:
                 errors.extend(str(exc).splitlines() if str(exc).startswith("  ")
                               else [f"  {table}: {exc}"])

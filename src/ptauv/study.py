@@ -209,10 +209,10 @@ def _sized(name: str, size: int) -> type:
 
 @functools.cache
 def _ranges_model(key: tuple[tuple[str, tuple[tuple[str, Param], ...]], ...], what: str,
-                  extra: tuple[tuple[str, type], ...] = ()) -> type:
+                  extra: tuple[tuple[str, type], ...] = (), n_dof: int = 5) -> type:
     tables: dict[str, Any] = {n: (cls, Field(default_factory=cls)) for n, cls in extra}
     for table, params in key:
-        fields = {n: (Annotated[_range_model(n, s.size) | None,
+        fields = {n: (Annotated[_range_model(n, n_dof if s.dof else s.size) | None,
                                 AfterValidator(_in_range(s, verb=what))], None)
                   for n, s in params}
         sub = create_model(f"{table.title()}Ranges", __base__=Strict, **fields)
@@ -223,9 +223,10 @@ def _ranges_model(key: tuple[tuple[str, tuple[tuple[str, Param], ...]], ...], wh
 def ranges_model(scn: Scenario, what: str, extra: tuple[tuple[str, type], ...] = ()) -> type:
     """The pydantic model of a study's range tables for the scenario ``scn``: one table per
     block with parameters declared for the study (``what`` = ``"sample"`` or ``"search"``),
-    each an optional ``{low, high}`` per parameter, checked against the declared range;
-    ``extra``: tables the study adds (name, model class; its defaults when absent)."""
+    each an optional ``{low, high}`` per parameter, checked against the declared range (a
+    per-DOF parameter has one bound per DOF of the scenario's vehicle); ``extra``: tables the
+    study adds (name, model class; its defaults when absent)."""
     key = tuple((t.table, t.params) for t in study_tables(scn, what) if t.table not in
                 dict(extra))
     verb = "drawn" if what == "sample" else "searched"
-    return _ranges_model(key, verb, extra)
+    return _ranges_model(key, verb, extra, type(scn.vehicle).n_dof())

@@ -3,6 +3,7 @@ thrusters."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -163,12 +164,33 @@ def thrusters_cmd(
     layout: Annotated[str, typer.Argument(help="shipped layout name (auv8) or layout TOML file")],
     failures: Annotated[int, typer.Option(
         help="also analyse every failure of up to this many thrusters", min=0, max=3)] = 2,
+    tau_max: Annotated[str | None, typer.Option(
+        "--tau-max", help="the box to analyse, one value per DOF, comma-separated [N, N·m] "
+        "(default: the layout file's tau_max, else the paper's τ_max)")] = None,
 ) -> None:
     """Allocation matrix, rank, attainability λ* and per-DOF intercepts, healthy and after
-    every single and double thruster failure (box: the paper's τ_max)."""
+    every single and double thruster failure (box: the layout's tau_max or the paper's τ_max;
+    a 6-DOF layout, dofs = 6, includes its roll row)."""
     with guard(None):
         from ..layout_file import load_layout, render_layout
         from ..model.actuators import ActuatorParams
+        from ..model.thrusters import ThrusterError
 
         lay = load_layout(layout)
-        typer.echo(render_layout(layout, lay, ActuatorParams().tau_max, failures))
+        if tau_max is not None:
+            try:
+                box = [float(v) for v in tau_max.split(",")]
+            except ValueError:
+                raise ThrusterError(f"--tau-max = {tau_max!r}: comma-separated numbers, one "
+                                    f"per DOF ({lay.n_dof})") from None
+            if len(box) != lay.n_dof or not all(math.isfinite(b) and b > 0 for b in box):
+                raise ThrusterError(f"--tau-max = {tau_max!r}: {lay.n_dof} finite values > 0, "
+                                    "one per DOF of the layout")
+        elif lay.tau_max is not None:
+            box = list(lay.tau_max)
+        elif lay.n_dof == 5:
+            box = list(ActuatorParams().tau_max)
+        else:
+            raise ThrusterError(f"layout {layout} is for {lay.n_dof} DOFs and names no box: "
+                                "give --tau-max (one value per DOF) or tau_max in the file")
+        typer.echo(render_layout(layout, lay, box, failures))

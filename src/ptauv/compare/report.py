@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..blocks import DOF_NAMES
+from ..frames import dofs_in_table
 
 METRICS: tuple[tuple[str, str, bool], ...] = (
     ("settling_overall_s", "settling time [s]", False),
@@ -53,8 +53,9 @@ def add_derived(table: pd.DataFrame, tol: dict[str, Any]) -> pd.DataFrame:
     """Columns ``rms_after_tol`` and ``max_after_tol`` (per scenario tolerance)."""
     t = table.copy()
     tols = np.array([tol[s] for s in t["scenario"]], dtype=float)
-    rms = t[[f"rms_after_{d}" for d in DOF_NAMES]].to_numpy(dtype=float) / tols
-    mx = t[[f"max_after_{d}" for d in DOF_NAMES]].to_numpy(dtype=float) / tols
+    dofs = dofs_in_table(t.columns)
+    rms = t[[f"rms_after_{d}" for d in dofs]].to_numpy(dtype=float) / tols
+    mx = t[[f"max_after_{d}" for d in dofs]].to_numpy(dtype=float) / tols
     with np.errstate(invalid="ignore"):
         t["rms_after_tol"] = np.where(np.isnan(rms).any(axis=1), np.nan, np.max(rms, axis=1))
         t["max_after_tol"] = np.where(np.isnan(mx).any(axis=1), np.nan, np.max(mx, axis=1))
@@ -73,6 +74,7 @@ def aggregate(table: pd.DataFrame, controllers: list[str], scenarios: list[str]
     from ..sim.metrics import clopper_pearson
 
     rows = []
+    dofs = dofs_in_table(table.columns)
     for s in scenarios:
         for c in controllers:
             sub = table[(table["scenario"] == s) & (table["controller_label"] == c)]
@@ -91,7 +93,7 @@ def aggregate(table: pd.DataFrame, controllers: list[str], scenarios: list[str]
                 row.update(within_bound=k / n, within_lo=lo, within_hi=hi)
             else:
                 row.update(within_bound=np.nan, within_lo=np.nan, within_hi=np.nan)
-            cols = [m for m, _, _ in METRICS] + [p.format(d) for p in PER_DOF for d in DOF_NAMES]
+            cols = [m for m, _, _ in METRICS] + [p.format(d) for p in PER_DOF for d in dofs]
             for col in cols:
                 med, worst = _agg(sub[col].to_numpy(dtype=float))
                 row[f"{col}_median"], row[f"{col}_worst"] = med, worst

@@ -245,6 +245,14 @@ def compare_from_dict(raw: dict[str, Any], source: str = "<dict>",
         except SweepError as exc:
             raise CompareError(str(exc)) from None
         scenarios.append(CompareScenario(s_label, meta.runs, sweep))
+    dofs = {s.label: type(s.sweep.base.scenario.vehicle).dof_names for s in scenarios}
+    if len(set(dofs.values())) > 1:  # one table: one set of per-DOF columns
+        first = scenarios[0].label
+        other = next(k for k, v in dofs.items() if v != dofs[first])
+        raise CompareError(f"invalid compare file {source}:\n  scenarios.{other}.vehicle: "
+                           f"its DOFs {list(dofs[other])} differ from scenarios.{first}'s "
+                           f"{list(dofs[first])}; compare scenarios of vehicles with the same "
+                           "DOFs (one compare file per vehicle)")
     return Comparison(spec, labels, tuple(scenarios), source, tuple(plugins))
 
 

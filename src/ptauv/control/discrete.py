@@ -49,8 +49,8 @@ from ..blocks import ParameterError, option, param, pytree_block, sub_block, to_
 from ..frames import FORCE_UNITS
 from ..integrate import rk4_step
 from ..model.actuators import saturate
-from ..model.params import VehicleParams
 from ..model.thrusters import ThrusterSystem
+from ..model.vehicle import Vehicle, check_length
 from ..paper import PAPER_TAU_MAX
 from .base import Controller, Observer, require_implementable
 from .signals import Signals, from_state
@@ -123,7 +123,7 @@ class DiscreteController:
 
     controller: Controller = sub_block(registered=("controller", "smc"))
     observer: Observer = sub_block(registered=("observer", "levant"))
-    model: VehicleParams = sub_block(VehicleParams())
+    model: Vehicle = sub_block(registered=("vehicle", "auv5"))
     tau_max: Any = param(PAPER_TAU_MAX, units=FORCE_UNITS, gt=0,
                          doc="actuator limits the command is clipped to", dof=True)
     thrusters: ThrusterSystem | None = sub_block(None)
@@ -136,9 +136,10 @@ class DiscreteController:
                 or self.substeps < 1:
             raise ParameterError("substeps", self.substeps, "a whole number ≥ 1")
         require_implementable(self.observer, "observer", self.observer.kind, SAMPLED_WHY)
+        check_length("tau_max", self.tau_max, self.model)
 
     @classmethod
-    def create(cls, controller: Controller, observer: Observer, model: VehicleParams,
+    def create(cls, controller: Controller, observer: Observer, model: Vehicle,
                tau_max: Any, period: float, *, substeps: int | None = None,
                delay: bool = False, thrusters: ThrusterSystem | None = None
                ) -> DiscreteController:

@@ -201,11 +201,12 @@ def falsify_from_dict(raw: dict[str, Any], source: str = "<dict>",
     if scn.observer.oracle and scn.controller.affine_in_estimate is False:
         errors.append("  base: the oracle observer with a controller that is not affine in "
                       "the estimate solves a fixed-point loop with no reverse-mode derivative")
-    theta = [d for d in searched + fixed if d.field == "eta0" and d.index == 3]
+    pi = type(scn.vehicle).pitch_index
+    theta = [d for d in searched + fixed if d.field == "eta0" and d.index == pi]
     if theta:
         try:
             check_initial_pitch(max(abs(theta[0].low), abs(theta[0].high)),
-                                cfg.pitch_limit_deg, "search.initial.eta0[3]")
+                                cfg.pitch_limit_deg, f"search.initial.eta0[{pi}]")
         except ParameterError as exc:
             errors.append(f"  {exc}")
     if errors:

@@ -37,8 +37,8 @@ class Disturbance(abc.ABC):
 
     @abc.abstractmethod
     def __call__(self, t: Array) -> Array:
-        """d(t): the external disturbance at time ``t`` [s], body frame [N, N, N, N·m, N·m]
-        (a JAX function of ``t``)."""
+        """d(t): the external disturbance at time ``t`` [s], body frame [N, N·m], one value per
+        DOF of the vehicle (a JAX function of ``t``; a scalar is broadcast to every DOF)."""
 
     @abc.abstractmethod
     def scaled(self, s: Any) -> Disturbance:
@@ -46,10 +46,9 @@ class Disturbance(abc.ABC):
         with a leading run axis)."""
 
     def amplitudes(self) -> Any:
-        """Per-DOF amplitude [N, N·m] (what sweeps record and scale); zero by default."""
-        import numpy as np
-
-        return np.zeros(5)
+        """Per-DOF amplitude [N, N·m] (what sweeps record and scale); zero by default (a
+        scalar: every DOF)."""
+        return 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return to_plain(self)
@@ -73,9 +72,9 @@ class SinusoidalDisturbance(Disturbance):
                         dof=True)
 
     @classmethod
-    def zero(cls) -> SinusoidalDisturbance:
-        """A sinusoidal disturbance with zero amplitude and offset."""
-        z = (0.0,) * 5
+    def zero(cls, n_dof: int = 5) -> SinusoidalDisturbance:
+        """A sinusoidal disturbance with zero amplitude and offset on ``n_dof`` DOFs."""
+        z = (0.0,) * n_dof
         return cls(amplitude=z, omega=z, phase=z, offset=z)
 
     def __call__(self, t: Array) -> Array:
@@ -97,10 +96,10 @@ class SinusoidalDisturbance(Disturbance):
 @register("disturbance", "none")
 @pytree_block
 class NoDisturbance(Disturbance):
-    """d(t) ≡ 0."""
+    """d(t) ≡ 0 (on every DOF of the vehicle)."""
 
     def __call__(self, t: Array) -> Array:
-        return jnp.zeros(5) * t
+        return jnp.zeros(()) * t
 
     def scaled(self, s: Any) -> NoDisturbance:
         return self

@@ -23,14 +23,12 @@ import numpy as np
 from jax import Array
 
 from ..blocks import ParameterError, param, pytree_block
+from ..frames import BODY6_NAMES as BODY6
+from ..frames import DOF6_NAMES as DOF6
+from ..frames import ETA6_UNITS, FORCE6_UNITS, NU6_UNITS
 from ..registry import register
 from .vehicle import Vehicle
 
-DOF6 = ("x", "y", "z", "phi", "theta", "psi")
-BODY6 = ("u", "v", "w", "p", "q", "r")
-ETA6_UNITS = ("m", "m", "m", "rad", "rad", "rad")
-NU6_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
-FORCE6_UNITS = ("N", "N", "N", "N·m", "N·m", "N·m")
 _UPPER = [(i, j) for i in range(6) for j in range(i + 1, 6)]
 _OFF = [(i, j) for i in range(6) for j in range(6) if i != j]
 

@@ -36,18 +36,19 @@ import numpy as np
 from jax import Array
 
 from ..blocks import Option, Param, ParameterError, option, param, pytree_block, spec_of, to_plain
-from ..frames import MEASUREMENT_NAMES
+from ..frames import BODY6_NAMES, DOF6_NAMES, MEASUREMENT_NAMES
 
 
 @dataclasses.dataclass(frozen=True)
 class SensorChannel:
     """Base class of measurement channels (registry kind ``sensor``).
 
-    Class attributes: ``measures`` (the components it measures, names from
-    :data:`~ptauv.frames.MEASUREMENT_NAMES`, contiguous and in that order) and ``key`` (its
-    index in the noise key, unique among channels: the built-ins use 0–6). Fields: ``rate``
-    [Hz], ``sigma`` and ``bias`` (one value per measured component; a scalar for one component)
-    and ``enabled``. Enabled channels must measure disjoint components."""
+    Class attributes: ``measures`` (the components it measures, names from the 6-DOF
+    measurement vector [x, y, z, φ, θ, ψ, u, v, w, p, q, r], contiguous and in that order) and
+    ``key`` (its index in the noise key, unique among channels: the built-ins use 0–4, and 64,
+    65 for roll and roll rate; a plugin takes another). Fields: ``rate`` [Hz], ``sigma`` and
+    ``bias`` (one value per measured component; a scalar for one component) and ``enabled``.
+    Enabled channels must measure disjoint components."""
 
     kind: ClassVar[str]
     measures: ClassVar[tuple[str, ...]]
@@ -84,9 +85,7 @@ def _check_channels(channels: tuple[Any, ...]) -> None:
     owner: dict[str, str] = {}
     for c in channels:
         cls = type(c)
-        from .rigid_body import BODY6, DOF6
-
-        full = DOF6 + BODY6
+        full = DOF6_NAMES + BODY6_NAMES
         a, b = cls.span(full)
         if list(cls.measures) != list(full[a:b]):
             raise ParameterError(f"sensors ({cls.kind})", list(cls.measures), "contiguous "
@@ -179,8 +178,9 @@ class SensorSet:
         """The set of a validated ``[sensors]`` table (absent keys: the channels' defaults)."""
         channels = []
         for c in _channels():
-            prefix = f"{type(c).kind}_"
-            mine = {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
+            keys = {f"{type(c).kind}_{f.name}": f.name for f in dataclasses.fields(c)
+                    if spec_of(f) is not None}  # exact keys: "roll_" also begins "roll_rate_…"
+            mine = {keys[k]: v for k, v in values.items() if k in keys}
             channels.append(type(c)(**mine))
         return cls(channels=tuple(channels), seed=values.get("seed", 0.0))
 

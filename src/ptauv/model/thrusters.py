@@ -4,19 +4,21 @@ A thruster j sits at r_j (body frame, m, from the origin of the body frame: the 
 gravity here) and pushes along the unit vector d_j with a thrust f_j ∈ [f_min,j, f_max,j] (N;
 asymmetric limits allowed: propellers are weaker in reverse). Its column of the 6×n
 configuration matrix is [d_j; r_j × d_j] (surge, sway, heave forces [N]; roll, pitch, yaw
-moments [N·m] per N of thrust). The 5-DOF model has no roll, so the allocation matrix B (5×n)
-is the other five rows.
+moments [N·m] per N of thrust). A 6-DOF vehicle uses it as the allocation matrix B (6×n); the
+5-DOF model has no roll, so its B (5×n) is the other five rows.
 
-**Roll.** A layout whose roll row is not identically zero is *refused*: the 5-DOF model cannot
-represent the roll moment such a layout produces, and an allocator that merely held it at zero
-would hide that every command changes a state the plant does not have (decision recorded in
-docs/thrusters.md). A layout may instead give B directly (``matrix``), for tests and for
-vehicles described by their allocation matrix.
+**Roll on the 5-DOF model.** A layout whose roll row is not identically zero is *refused* for
+the 5-DOF vehicle: that model cannot represent the roll moment such a layout produces, and an
+allocator that merely held it at zero would hide that every command changes a state the plant
+does not have (decision recorded in docs/thrusters.md); use a 6-DOF vehicle (``rigid6``). A
+layout may instead give B directly (``matrix``, 5 or 6 rows), for tests and for vehicles
+described by their allocation matrix.
 
-**Attainability.** λ* is the largest λ such that the whole box λ·[−τ_max, τ_max] (the paper's
-per-DOF limits) is attainable, B f = τ with f within the limits. The attainable set is a convex
-polytope (a zonotope, the image of the thrust box), so the box is attainable exactly when its 32
-vertices are: one linear programme in λ and one thrust vector per vertex (SciPy's HiGHS). The
+**Attainability.** λ* is the largest λ such that the whole box λ·[−τ_max, τ_max] (per-DOF
+limits, the paper's by default) is attainable, B f = τ with f within the limits. The attainable
+set is a convex polytope (a zonotope, the image of the thrust box), so the box is attainable
+exactly when its 2^m vertices are (m = 5 or 6 DOF): one linear programme in λ and one thrust
+vector per vertex (SciPy's HiGHS). The
 per-DOF axis intercepts are the largest ±λ with λ·τ_max,i·e_i attainable (the other DOFs at
 zero). A DOF is under-actuated exactly when λ* = 0.
 """
@@ -33,6 +35,10 @@ import numpy as np
 ROWS6 = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 ROWS5 = (0, 1, 2, 4, 5)
 """The rows of the 6×n configuration matrix kept by the 5-DOF model (roll dropped)."""
+ROW_SYMBOLS = {5: ("X", "Y", "Z", "M", "N"), 6: ("X", "Y", "Z", "K", "M", "N")}
+"""The force/moment symbols of B's rows for a 5-DOF and a 6-DOF vehicle."""
+ROW_NAMES = {5: ("surge X", "sway Y", "heave Z", "pitch M", "yaw N"),
+             6: ("surge X", "sway Y", "heave Z", "roll K", "pitch M", "yaw N")}
 
 
 class ThrusterError(ValueError):
@@ -61,23 +67,36 @@ class Thruster:
 
 @dataclasses.dataclass(frozen=True)
 class ThrusterLayout:
-    """A thruster layout: its 5×n allocation matrix ``B`` (surge, sway, heave, pitch, yaw rows)
-    and the thrust limits. Build it with :meth:`from_thrusters` or :meth:`from_matrix`."""
+    """A thruster layout: its allocation matrix ``B`` (5×n: surge, sway, heave, pitch, yaw rows
+    for the 5-DOF vehicle; 6×n with roll for a 6-DOF one) and the thrust limits. Build it with
+    :meth:`from_thrusters` or :meth:`from_matrix`."""
 
     B: np.ndarray
     f_min: np.ndarray
     f_max: np.ndarray
     names: tuple[str, ...]
     thrusters: tuple[Thruster, ...] = ()
+    tau_max: tuple[float, ...] | None = None
+    """The per-DOF box [N, N·m] the layout is analysed against by default (a layout file's
+    ``tau_max``; None: the paper's τ_max, 5-DOF only)."""
 
     @property
     def n(self) -> int:
         return self.B.shape[1]
 
+    @property
+    def n_dof(self) -> int:
+        """The DOFs of B's rows (5 or 6)."""
+        return self.B.shape[0]
+
     @classmethod
-    def from_thrusters(cls, thrusters: Sequence[Thruster], roll_tol: float = 1e-9
-                       ) -> ThrusterLayout:
-        """From positions and directions; refuses a non-zero roll row (see the module doc)."""
+    def from_thrusters(cls, thrusters: Sequence[Thruster], roll_tol: float = 1e-9,
+                       n_dof: int = 5) -> ThrusterLayout:
+        """From positions and directions, for a vehicle of ``n_dof`` DOFs (5: the roll row is
+        dropped, and refused when not zero, see the module doc; 6: the full configuration
+        matrix)."""
+        if n_dof not in (5, 6):
+            raise ThrusterError(f"a layout is for a vehicle of 5 or 6 DOFs, not {n_dof}")
         if not thrusters:
             raise ThrusterError("a layout needs at least one thruster")
         cols = []
@@ -103,28 +122,32 @@ class ThrusterLayout:
         M6 = np.stack(cols, axis=1)
         bad = [f"{thrusters[j].name} ({M6[3, j]:+.4g} N·m/N)" for j in range(M6.shape[1])
                if abs(M6[3, j]) > roll_tol]
-        if bad:
+        if bad and n_dof == 5:
             raise ThrusterError(
                 "the layout produces a roll moment, which the 5-DOF model cannot represent: "
                 f"{', '.join(bad)}; place lateral thrusters at z = 0 and vertical ones at y = 0, "
-                "or give the 5×n allocation matrix directly (matrix = [...])")
-        return cls(M6[list(ROWS5)], np.array([t.f_min for t in thrusters], dtype=float),
+                "give the 5×n allocation matrix directly (matrix = [...]), or use a 6-DOF "
+                "vehicle ([vehicle] kind = \"rigid6\")")
+        B = M6 if n_dof == 6 else M6[list(ROWS5)]
+        return cls(B, np.array([t.f_min for t in thrusters], dtype=float),
                    np.array([t.f_max for t in thrusters], dtype=float),
                    tuple(t.name for t in thrusters), tuple(thrusters))
 
     @classmethod
     def from_matrix(cls, B: Any, f_min: Sequence[float], f_max: Sequence[float],
-                    names: Sequence[str] | None = None) -> ThrusterLayout:
-        """From a 5×n allocation matrix (rows surge, sway, heave, pitch, yaw)."""
+                    names: Sequence[str] | None = None, n_dof: int = 5) -> ThrusterLayout:
+        """From an ``n_dof``×n allocation matrix (rows surge, sway, heave, pitch, yaw; with
+        roll before pitch for 6 DOFs)."""
+        rows = ", ".join(r.split()[0] for r in ROW_NAMES.get(n_dof, ROW_NAMES[5]))
         if isinstance(B, (list, tuple)) and any(
                 not isinstance(r, (list, tuple)) or len(r) != len(B[0]) for r in B):
             lens = [len(r) if isinstance(r, (list, tuple)) else "not a list" for r in B]
-            raise ThrusterError(f"matrix: 5 rows of the same length (one column per thruster) "
-                                f"are needed; the rows have {lens} values")
+            raise ThrusterError(f"matrix: {n_dof} rows of the same length (one column per "
+                                f"thruster) are needed; the rows have {lens} values")
         B = np.asarray(B, dtype=float)
-        if B.ndim != 2 or B.shape[0] != 5 or B.shape[1] < 1 or not np.all(np.isfinite(B)):
-            raise ThrusterError(f"matrix: a 5×n array of finite numbers (rows surge, sway, "
-                                f"heave, pitch, yaw) is needed, got shape {B.shape}")
+        if B.ndim != 2 or B.shape[0] != n_dof or B.shape[1] < 1 or not np.all(np.isfinite(B)):
+            raise ThrusterError(f"matrix: a {n_dof}×n array of finite numbers (rows {rows}; one "
+                                f"per DOF of the vehicle) is needed, got shape {B.shape}")
         n = B.shape[1]
         lo, hi = np.asarray(f_min, dtype=float), np.asarray(f_max, dtype=float)
         if lo.shape != (n,) or hi.shape != (n,):
@@ -199,7 +222,7 @@ def _max_scale(B: np.ndarray, lo: np.ndarray, hi: np.ndarray, targets: np.ndarra
 
 
 def attainability(layout: ThrusterLayout, tau_max: Sequence[float]) -> float:
-    """λ*: the largest λ with the box λ·[−τ_max, τ_max] attainable (its 32 vertices)."""
+    """λ*: the largest λ with the box λ·[−τ_max, τ_max] attainable (its 2^m vertices)."""
     return _max_scale(layout.B, layout.f_min, layout.f_max, _box_vertices(tau_max))
 
 
@@ -253,8 +276,9 @@ class ThrusterSystem:
     ``stuck`` (1: the thrust stays at ``stuck_value`` [N] whatever the command).
     """
 
-    B: Any = param(0.0, doc="5×n allocation matrix (surge, sway, heave, pitch, "
-                   "yaw rows) [N or N·m per N]")
+    B: Any = param(0.0, doc="allocation matrix, one row per DOF of the vehicle (surge, "
+                   "sway, heave, (roll,) pitch, yaw) and one column per thruster [N or N·m "
+                   "per N]")
     f_min: Any = param(0.0, units="N", doc="lowest thrust per thruster")
     f_max: Any = param(0.0, units="N", doc="highest thrust per thruster")
     priority: Any = param((1.0, 1.0, 1.0, 1.0, 1.0), gt=0, doc="DOF priorities Q of the "
@@ -287,8 +311,9 @@ class ThrusterSystem:
         for name in self.ARRAYS:  # per-thruster arrays: float64 leaves (one each)
             object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=np.float64))
         B = np.asarray(self.B)
-        if B.ndim < 2 or B.shape[-2] != 5:
-            raise ParameterError("thrusters.B", B.shape, "a 5×n matrix")
+        if B.ndim < 2 or B.shape[-2] not in (5, 6):
+            raise ParameterError("thrusters.B", B.shape, "a 5×n or 6×n matrix (one row per DOF "
+                                 "of the vehicle)")
         n = B.shape[-1]
         for name in self.ARRAYS[1:]:
             v = np.asarray(getattr(self, name))

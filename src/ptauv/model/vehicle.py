@@ -14,7 +14,10 @@ from __future__ import annotations
 import abc
 from typing import Any, ClassVar
 
+import numpy as np
 from jax import Array
+
+from ..blocks import ParameterError
 
 
 class Vehicle(abc.ABC):
@@ -81,3 +84,14 @@ class Vehicle(abc.ABC):
 def dof_info(vehicle: Any) -> str:
     """``auv5 (x, y, z, theta, psi)``, for messages."""
     return f"{type(vehicle).kind} ({', '.join(type(vehicle).dof_names)})"
+
+
+def check_length(field: str, value: Any, vehicle: Any, scalar_ok: bool = False) -> None:
+    """``value`` has one entry per DOF of ``vehicle`` (or is one number, with ``scalar_ok``);
+    otherwise a :class:`~ptauv.blocks.ParameterError` naming ``field`` and the length."""
+    n = type(vehicle).n_dof()
+    a = np.asarray(value)
+    if (a.ndim == 0 and scalar_ok) or (a.ndim > 0 and a.shape[-1] == n):
+        return
+    raise ParameterError(field, a, f"{n} values, one per DOF of the {dof_info(vehicle)} vehicle"
+                         + (" (or one for every DOF)" if scalar_ok else ""))

@@ -18,6 +18,16 @@ from ..sim.results import series
 POS_LABELS = ("$x_e$ [m]", "$y_e$ [m]", "$z_e$ [m]")
 ATT_LABELS = (r"$\theta_e$ [rad]", r"$\psi_e$ [rad]")
 DOF_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
+_COLOR = {"x": "tab:blue", "y": "tab:orange", "z": "tab:green", "phi": "tab:brown",
+          "theta": "tab:red", "psi": "tab:purple"}
+_TEX = {"x": "x", "y": "y", "z": "z", "phi": r"\phi", "theta": r"\theta", "psi": r"\psi"}
+_FORCE = {"x": ("$X$", "N"), "y": ("$Y$", "N"), "z": ("$Z$", "N"), "phi": ("$K$", "N·m"),
+          "theta": ("$M$", "N·m"), "psi": ("$N$", "N·m")}
+
+
+def _dofs(ds: Any) -> list[str]:
+    """The run's DOF names (its ``dof`` coordinate: the 5-DOF or 6-DOF vehicle's)."""
+    return [str(d) for d in ds["dof"].values]
 STYLES = ("-", "--", ":", "-.")
 
 
@@ -56,7 +66,7 @@ def _vlines(ax: Any, marks: Sequence[tuple[float, str]], x_max: float | None = N
 def plot_errors(runs: Sequence[tuple[str, Any]], path: Path, title: str,
                 marks: Sequence[tuple[float, str]] = (), t_max: float | None = None,
                 formats: Sequence[str] = FORMATS) -> list[Path]:
-    """Position (x, y, z) and attitude (θ, ψ) tracking errors of one or more runs, overlaid
+    """Position (x, y, z) and attitude ((φ,) θ, ψ) tracking errors of one or more runs, overlaid
     (one line style per run), with vertical lines at ``marks`` (e.g. T_c)."""
     fig = new_figure(figsize=(8, 6.5))
     a1, a2 = fig.subplots(2, 1, sharex=True)
@@ -65,11 +75,10 @@ def plot_errors(runs: Sequence[tuple[str, Any]], path: Path, title: str,
         e = series(ds, "eta_e")
         ls = STYLES[k % len(STYLES)]
         suffix = f" ({label})" if len(runs) > 1 else ""
-        for j in range(3):
-            a1.plot(t, e[:, j], ls, color=DOF_COLORS[j], lw=1.3, label=POS_LABELS[j] + suffix)
-        for j in range(3, 5):
-            a2.plot(t, e[:, j], ls, color=DOF_COLORS[j], lw=1.3,
-                    label=ATT_LABELS[j - 3] + suffix)
+        for j, d in enumerate(_dofs(ds)):
+            unit = "m" if j < 3 else "rad"
+            (a1 if j < 3 else a2).plot(t, e[:, j], ls, color=_COLOR[d], lw=1.3,
+                                       label=f"${_TEX[d]}_e$ [{unit}]" + suffix)
     x_max = t_max if t_max is not None else max(float(ds["time"].values[-1]) for _, ds in runs)
     for ax, lab in ((a1, "(a) position error [m]"), (a2, "(b) attitude error [rad]")):
         ax.axhline(0, color="0.6", lw=0.6)
@@ -90,16 +99,16 @@ def plot_control(ds: Any, tau_max: Sequence[float], path: Path, title: str,
     t = ds["time"].values
     tc = series(ds, "tau_c")
     ts = series(ds, "tau_sat")
-    names = ("$X$", "$Y$", "$Z$", "$M$", "$N$")
     fig = new_figure(figsize=(8, 6.5))
     a1, a2 = fig.subplots(2, 1, sharex=True)
-    for j in range(5):
+    for j, d in enumerate(_dofs(ds)):
         ax = a1 if j < 3 else a2
-        ax.plot(t, tc[:, j], "--", color=DOF_COLORS[j], lw=1.0, label=f"{names[j]} commanded")
-        ax.plot(t, ts[:, j], "-", color=DOF_COLORS[j], lw=1.4, label=f"{names[j]} applied sat")
+        name, col = _FORCE[d][0], _COLOR[d]
+        ax.plot(t, tc[:, j], "--", color=col, lw=1.0, label=f"{name} commanded")
+        ax.plot(t, ts[:, j], "-", color=col, lw=1.4, label=f"{name} applied sat")
         for sgn in (1, -1):
-            ax.axhline(sgn * tau_max[j], color=DOF_COLORS[j], lw=0.8, ls=":",
-                       label=r"$\pm\tau_{max}$" + f" {names[j]}" if sgn > 0 else None)
+            ax.axhline(sgn * tau_max[j], color=col, lw=0.8, ls=":",
+                       label=r"$\pm\tau_{max}$" + f" {name}" if sgn > 0 else None)
     a1.set_ylabel("(a) force [N]")
     a2.set_ylabel("(b) moment [N·m]")
     for ax in (a1, a2):
@@ -122,9 +131,10 @@ def plot_observer(runs: Sequence[tuple[str, Any]], path: Path, title: str,
                   marks: Sequence[tuple[float, str]] = (), t_max: float | None = None,
                   formats: Sequence[str] = FORMATS) -> list[Path]:
     """The observer's F_r against the true lumped disturbance f_l, one panel per DOF."""
-    fig = new_figure(figsize=(8, 9))
-    axes = fig.subplots(5, 1, sharex=True)
-    names = ("X [N]", "Y [N]", "Z [N]", "M [N·m]", "N [N·m]")
+    dofs = _dofs(runs[0][1])
+    fig = new_figure(figsize=(8, 9 * len(dofs) / 5))
+    axes = fig.subplots(len(dofs), 1, sharex=True)
+    names = [f"{_FORCE[d][0].strip('$')} [{_FORCE[d][1]}]" for d in dofs]
     t0 = runs[0][1]["time"].values
     f_l = series(runs[0][1], "f_l")
     for j, ax in enumerate(axes):

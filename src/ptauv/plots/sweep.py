@@ -7,21 +7,26 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..blocks import DOF_NAMES
+from ..frames import dofs_in_table
 from .runs import new_figure, save
 
 DEPENDENCE = [("init_pos_error", "initial position error ‖(x,y,z)_e(0)‖ [m]"),
-              ("init_att_error", "initial attitude error ‖(θ,ψ)_e(0)‖ [rad]"),
+              ("init_att_error", "initial attitude error ‖(θ,ψ)_e(0)‖ (with roll: φ,θ,ψ) "
+               "[rad]"),
               ("fault_k_max", "max loss fraction k"),
               ("fault_tau_a_max", "max |bias τ_a| [N, N·m]"),
               ("dist_amp_max", "max disturbance amplitude [N, N·m]")]
 
 
 def ratio_histogram(table: pd.DataFrame, path: Path) -> Path:
-    fig = new_figure(figsize=(11, 6))
-    axes = fig.subplots(2, 3, sharey=False)
-    cols = [f"ratio_{d}" for d in DOF_NAMES] + ["ratio_overall"]
-    titles = list(DOF_NAMES) + ["overall"]
+    dofs = dofs_in_table(table.columns)
+    ncol = (len(dofs) + 2) // 2
+    fig = new_figure(figsize=(11 * ncol / 3, 6))
+    axes = fig.subplots(2, ncol, sharey=False)
+    cols = [f"ratio_{d}" for d in dofs] + ["ratio_overall"]
+    titles = list(dofs) + ["overall"]
+    for ax in axes.ravel()[len(cols):]:
+        ax.set_visible(False)
     for ax, col, title in zip(axes.ravel(), cols, titles):
         v = table[col].to_numpy(dtype=float)
         finite = v[np.isfinite(v)]
@@ -80,12 +85,13 @@ def dependence(table: pd.DataFrame, path: Path, grid_cols: list[str]) -> Path:
 def saturation(table: pd.DataFrame, path: Path) -> Path:
     fig = new_figure(figsize=(10, 3.6))
     a1, a2 = fig.subplots(1, 2)
-    data = [table[f"sat_frac_{d}"].to_numpy(dtype=float) for d in DOF_NAMES]
-    a1.boxplot(data, tick_labels=list(DOF_NAMES))
+    dofs = dofs_in_table(table.columns)
+    data = [table[f"sat_frac_{d}"].to_numpy(dtype=float) for d in dofs]
+    a1.boxplot(data, tick_labels=list(dofs))
     a1.set_ylabel("fraction of time saturated")
     ratio = [table[f"max_tau_c_{d}"].to_numpy(dtype=float) / table[f"tau_max_{d}"].to_numpy()
-             for d in DOF_NAMES]
-    a2.boxplot(ratio, tick_labels=list(DOF_NAMES))
+             for d in dofs]
+    a2.boxplot(ratio, tick_labels=list(dofs))
     a2.axhline(1.0, color="k", ls="--", lw=1)
     a2.set_yscale("log")
     a2.set_ylabel("max |τ_c| / τ_max")

@@ -38,8 +38,8 @@ def _sources(scn: Scenario, t: Array, eta: Array) -> tuple[Any, Any, Array]:
     """
 
     def f(t_: Array, e: Array) -> tuple[Any, Any, Array]:
-        return trig(e), scn.vehicle.lift_reference(scn.reference(t_), scn.reference), \
-            scn.disturbance(t_)
+        d = jnp.broadcast_to(scn.disturbance(t_), e.shape)  # as is when per DOF already
+        return trig(e), scn.vehicle.lift_reference(scn.reference(t_), scn.reference), d
 
     def nan(t_: Array, e: Array) -> tuple[Any, Any, Array]:
         return jax.tree_util.tree_map(lambda a: a * jnp.nan, f(t_, e))

@@ -1,16 +1,18 @@
 """Simulation results as an :class:`xarray.Dataset`, NetCDF and CSV (CF-style metadata).
 
-Dimensions: ``run`` (batches), ``time`` [s], ``dof`` (η frame: x, y, z, theta, psi) and ``body``
-(body-frame velocity components u, v, w, q, r). Variables: ``eta`` η, ``nu`` ν (body), ``eta_d``
-reference, ``eta_e`` = η − η_d, ``tau_c`` commanded input (body), ``tau_sat`` = sat(τ_c) (body),
-``tau_act`` = (I−K)sat(τ_c) − τ_a + d acting on the hull (body), ``F_r`` the observer's estimate,
-``f_l`` the true lumped disturbance, ``d`` the external disturbance, plus the controller's own
-internals (described by the controller's ``logged``). Forces are body frame along surge, sway,
-heave, pitch, yaw and share the ``dof`` labels. Per run: ``status`` (0 ok, 1 non-finite, 2 pitch
-limit), ``fail_time`` [s] (NaN if ok) and ``fail_quantity``.
+Dimensions: ``run`` (batches), ``time`` [s], ``dof`` (η frame: the vehicle's DOFs, x, y, z,
+theta, psi for the paper's 5-DOF vehicle, x, y, z, phi, theta, psi for a 6-DOF one) and ``body``
+(body-frame velocity components u, v, w, q, r; with roll u, v, w, p, q, r). Variables: ``eta``
+η, ``nu`` ν (body), ``eta_d`` reference, ``eta_e`` = η − η_d, ``tau_c`` commanded input (body),
+``tau_sat`` = sat(τ_c) (body), ``tau_act`` = (I−K)sat(τ_c) − τ_a + d acting on the hull (body),
+``F_r`` the observer's estimate, ``f_l`` the true lumped disturbance, ``d`` the external
+disturbance, plus the controller's own internals (described by the controller's ``logged``).
+Forces are body frame along surge, sway, heave, (roll,) pitch, yaw and share the ``dof`` labels;
+the attribute ``vehicle`` names the vehicle kind. Per run: ``status`` (0 ok, 1 non-finite, 2
+pitch limit), ``fail_time`` [s] (NaN if ok) and ``fail_quantity``.
 
 Every variable has CF ``long_name`` and ``units``; because the component axis mixes lengths and
-angles (or forces and moments), ``units`` lists the units of the five components in order
+angles (or forces and moments), ``units`` lists the units of the components in order
 (e.g. ``"m, m, m, rad, rad"``).
 """
 
@@ -26,7 +28,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ..blocks import BODY_NAMES, DOF_NAMES, stack, unstack
+from ..blocks import stack, unstack
+from ..frames import units_for
 from .config import SimConfig
 from .engine import run, run_batch
 from .failures import failure_quantity, state_labels
@@ -92,7 +95,8 @@ def failure_records(res: SimResult, cfg: SimConfig, scenario: Scenario
     fail_t = np.where(codes != FAIL_NONE, np.asarray(res.fail_step).reshape(-1) * cfg.dt, np.nan)
     labels = state_labels(scenario) if np.any(codes != FAIL_NONE) else []
     index = np.asarray(res.fail_index).reshape(-1)
-    quantities = ["" if c == FAIL_NONE else failure_quantity(int(c), int(i), cfg, labels)
+    pi = type(scenario.vehicle).pitch_index
+    quantities = ["" if c == FAIL_NONE else failure_quantity(int(c), int(i), cfg, labels, pi)
                   for c, i in zip(codes, index)]
     return codes, fail_t, quantities
 
@@ -109,6 +113,14 @@ def _thruster_coord(scn: Scenario) -> dict[str, Any]:
     return out
 
 
+def _dof_long_name(veh: type) -> str:
+    angles = {"phi": "roll phi", "theta": "pitch theta", "psi": "yaw psi"}
+    att = ", ".join(angles[n] for n in veh.dof_names[3:])
+    moments = {"phi": "roll", "theta": "pitch", "psi": "yaw"}
+    return (f"eta-frame degree of freedom (x, y, z NED; {att}); forces: body-frame surge, sway, "
+            f"heave, {', '.join(moments[n] for n in veh.dof_names[3:])}")
+
+
 def to_dataset(res: SimResult, cfg: SimConfig, scenarios: Sequence[Scenario],
                names: Sequence[str]) -> xr.Dataset:
     """Build the Dataset from a batched :class:`SimResult` (NumPy or JAX arrays, leading run
@@ -116,6 +128,7 @@ def to_dataset(res: SimResult, cfg: SimConfig, scenarios: Sequence[Scenario],
     times = cfg.times
     codes, fail_t, quantities = failure_records(res, cfg, scenarios[0])
     ctrl_logged = type(scenarios[0].controller).logged
+    veh = type(scenarios[0].vehicle)
     data_vars: dict[str, Any] = {}
     bad = codes != FAIL_NONE
     for key, arr in res.logs.items():
@@ -133,7 +146,7 @@ def to_dataset(res: SimResult, cfg: SimConfig, scenarios: Sequence[Scenario],
         else:
             long_name, units, dim = key, "", "dof"
         dims = ("run", "time", dim) if a.ndim == 3 else ("run", "time")
-        data_vars[key] = (dims, a, {"long_name": long_name, "units": units})
+        data_vars[key] = (dims, a, {"long_name": long_name, "units": units_for(units, veh)})
     data_vars["status"] = (("run",), codes, {"long_name": "run status",
                                              "flag_values": np.array(list(FAIL_LABELS)),
                                              "flag_meanings": "ok non_finite_state pitch_limit",
@@ -147,11 +160,9 @@ def to_dataset(res: SimResult, cfg: SimConfig, scenarios: Sequence[Scenario],
         coords={"run": ("run", list(names), {"long_name": "run name"}),
                 "time": ("time", times, {"units": "s", "long_name": "time",
                                          "standard_name": "time"}),
-                "dof": ("dof", list(DOF_NAMES), {"long_name": "eta-frame degree of freedom "
-                                                 "(x, y, z NED; pitch theta, yaw psi); forces: "
-                                                 "body-frame surge, sway, heave, pitch, yaw"}),
-                "body": ("body", list(BODY_NAMES), {"long_name": "body-frame velocity "
-                                                    "component"}),
+                "dof": ("dof", list(veh.dof_names), {"long_name": _dof_long_name(veh)}),
+                "body": ("body", list(veh.body_names), {"long_name": "body-frame velocity "
+                                                        "component"}),
                 **_thruster_coord(scenarios[0])},
         attrs={
             "Conventions": "CF-1.8",
@@ -162,6 +173,7 @@ def to_dataset(res: SimResult, cfg: SimConfig, scenarios: Sequence[Scenario],
             "control_period": -1.0 if cfg.control_period is None else cfg.control_period,
             "pitch_limit_deg": cfg.pitch_limit_deg,
             "integrator": "classical RK4, fixed step",
+            "vehicle": veh.kind,
             "controller": type(scenarios[0].controller).kind,
             "observer": type(scenarios[0].observer).kind,
             "scenarios": json.dumps([s.to_dict() for s in scenarios]),
@@ -171,7 +183,7 @@ def to_dataset(res: SimResult, cfg: SimConfig, scenarios: Sequence[Scenario],
 
 
 def series(ds: xr.Dataset, var: str) -> np.ndarray:
-    """A single run's variable as a (time, 5) array whatever its component axis."""
+    """A single run's variable as a (time, components) array whatever its component axis."""
     da = ds[var]
     comp = [d for d in da.dims if d not in ("time", "run")]
     return da.transpose("time", *comp).values

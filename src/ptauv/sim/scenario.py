@@ -26,7 +26,7 @@ from ..model.params import VehicleParams
 from ..model.references import Reference
 from ..model.sensors import SensorSet
 from ..model.thrusters import ThrusterSystem
-from ..model.vehicle import Vehicle, dof_info
+from ..model.vehicle import Vehicle, check_length, dof_info
 from ..paper import PAPER_ETA0_IC1
 from .config import SimConfig
 
@@ -83,6 +83,11 @@ class Scenario:
 
     def _validate(self) -> None:
         check_dof_lengths(self)
+        if self.thrusters is not None:
+            rows = np.shape(self.thrusters.B)[-2]
+            if rows != type(self.vehicle).n_dof():
+                raise ParameterError("thrusters.matrix", f"{rows} rows", f"one row per DOF of "
+                                     f"the {dof_info(self.vehicle)} vehicle")
         pi = type(self.vehicle).pitch_index
         check_initial_pitch(np.asarray(self.eta0)[..., pi], 90.0, f"eta0[{pi}]")
         for name in _ORACLE_WHY:
@@ -230,17 +235,6 @@ def _dof_params(block: Any, path: tuple[str, ...] = ()) -> list[tuple[str, Param
 
 def _file_path(path: str) -> str:
     return f"initial.{path}" if path in ("eta0", "nu0") else path
-
-
-def check_length(field: str, value: Any, vehicle: Any, scalar_ok: bool = False) -> None:
-    """``value`` has one entry per DOF of ``vehicle`` (or is one number, with ``scalar_ok``);
-    otherwise a :class:`~ptauv.blocks.ParameterError` naming ``field`` and the length."""
-    n = type(vehicle).n_dof()
-    a = np.asarray(value)
-    if (a.ndim == 0 and scalar_ok) or (a.ndim > 0 and a.shape[-1] == n):
-        return
-    raise ParameterError(field, a, f"{n} values, one per DOF of the {dof_info(vehicle)} vehicle"
-                         + (" (or one for every DOF)" if scalar_ok else ""))
 
 
 def check_dof_lengths(scn: Scenario) -> None:

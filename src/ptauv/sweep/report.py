@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..blocks import DOF_NAMES
+from ..frames import dofs_in_table
 from ..plots.sweep import dependence, ratio_histogram, saturation
 
 
@@ -46,6 +46,7 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path) -> Path:
         "saturation": saturation(table, out / "figures" / "saturation"),
     }
     ok = table["status"] == 0
+    dofs = dofs_in_table(table.columns)
     L = [f"# Sweep `{sweep.spec.name}`\n"]
     if sweep.spec.description:
         L.append(sweep.spec.description + "\n")
@@ -56,14 +57,14 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path) -> Path:
              f"Diverged or stopped runs: {int((~ok).sum())}.\n")
     L.append("## Fraction of runs within the predefined bound\n")
     L.append("| cell | runs | within bound (overall) | " +
-             " | ".join(f"within ({d})" for d in DOF_NAMES) +
+             " | ".join(f"within ({d})" for d in dofs) +
              " | median ratio | max ratio | never settled | diverged |")
-    L.append("|---|" + "---|" * 11)
+    L.append("|---|" + "---|" * (6 + len(dofs)))
     groups = table.groupby("cell")
     for cell, sub in groups:
         label = _cell_label(sub.iloc[0], grid_cols)
         per = []
-        for d in DOF_NAMES:
+        for d in dofs:
             r = sub[f"ratio_{d}"].to_numpy(dtype=float)
             per.append(f"{np.mean(np.isfinite(r) & (r <= 1.0)):.3f}")
         r = sub["ratio_overall"].to_numpy(dtype=float)
@@ -101,7 +102,7 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path) -> Path:
     L.append("\n## Saturation\n")
     L.append("| DOF | runs saturating | mean fraction of time saturated | max | median "
              "max\\|τ_c\\|/τ_max |\n|---|---|---|---|---|")
-    for d in DOF_NAMES:
+    for d in dofs:
         f = table[f"sat_frac_{d}"].to_numpy(dtype=float)
         r = table[f"max_tau_c_{d}"].to_numpy(dtype=float) / table[f"tau_max_{d}"].to_numpy()
         L.append(f"| {d} | {np.mean(f > 0):.3f} | {np.nanmean(f):.4f} | {np.nanmax(f):.4f} | "

@@ -32,8 +32,10 @@ from ..study import (
 from .spec import (
     SweepError,
     SweepFile,
+    check_initial_lengths,
     check_pitch_range,
     grid_cells,
+    initial_spread,
     sample_section,
 )
 
@@ -139,12 +141,14 @@ class Sweep:
                 centre = np.asarray(ini.around[int(rng.integers(len(ini.around)))], dtype=float)
             else:
                 centre = None  # resolved per cell (base η0 or η_d(0))
+            n = type(self.base.scenario.vehicle).n_dof()
+            spread = initial_spread(ini, n)
             if ini.kind == "box":
-                offset = rng.uniform(-1.0, 1.0, 5) * np.asarray(ini.half_width)
-            else:
-                d = rng.normal(size=5)
+                offset = rng.uniform(-1.0, 1.0, n) * spread
+            else:  # uniform in the n-dimensional ellipsoid
+                d = rng.normal(size=n)
                 d /= np.linalg.norm(d) or 1.0
-                offset = d * rng.uniform() ** (1 / 5) * np.asarray(ini.radius)
+                offset = d * rng.uniform() ** (1 / n) * spread
             out["eta0_offset"] = offset
             out["eta0_centre"] = centre
         for table in self.sample_tables:
@@ -227,6 +231,10 @@ def check_sweep(sweep: Sweep, where: str = "") -> None:
     spec, source, smp = sweep.spec, sweep.source, sweep.sample
     for rid in spec.trajectories:
         sweep.parse_id(rid)
+    try:
+        check_initial_lengths(smp, sweep.base, where)
+    except ParameterError as exc:
+        raise SweepError(f"invalid sweep {source}:\n  {exc}") from None
     check_pitch_range(smp, sweep.base, list(sweep.reference_centres), where)
     drawn = sweep.drawn()
     if {("fault", "k"), ("fault", "tau_a")} & drawn and any(

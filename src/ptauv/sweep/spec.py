@@ -36,12 +36,13 @@ class SweepError(ValueError):
     """An invalid sweep file or an output directory that does not match the sweep."""
 
 
-Vec5 = Annotated[list[Fin], Field(min_length=5, max_length=5)]
+VecDof = Annotated[list[Fin], Field(min_length=1)]
+"""One value per DOF of the base scenario's vehicle (the length is checked against it)."""
 
 
 def _vec0(**bounds: Any) -> Any:
     item = Annotated[float, Field(allow_inf_nan=False, **bounds)]
-    return Annotated[list[item], Field(min_length=5, max_length=5, default=[0.0] * 5)]
+    return Annotated[list[item] | None, Field(min_length=1, default=None)]
 
 
 class InitialSample(Strict):
@@ -49,11 +50,11 @@ class InitialSample(Strict):
 
     ``around``: ``"base"`` (the base scenario's η(0)), ``"reference"`` (η_d(0)), or a list of
     centres, one picked uniformly per run. ``half_width`` (box) and ``radius`` (ball semi-axes)
-    are per DOF [m, m, m, rad, rad].
+    are per DOF of the vehicle ([m, m, m, rad, rad] for the paper's; 0 when not given).
     """
 
     kind: Literal["fixed", "box", "ball"] = "fixed"
-    around: Literal["base", "reference"] | list[Vec5] = "base"
+    around: Literal["base", "reference"] | list[VecDof] = "base"
     half_width: _vec0(ge=0)  # type: ignore[valid-type]
     radius: _vec0(ge=0)  # type: ignore[valid-type]
 
@@ -148,6 +149,27 @@ def grid_cells(spec: SweepFile, base: ScenarioSpec) -> tuple[tuple[dict[str, Any
     return tuple(cells)
 
 
+def initial_spread(ini: InitialSample, n: int) -> Any:
+    """The box half-widths or ball semi-axes of ``ini`` (zeros when not given), ``n`` values."""
+    import numpy as np
+
+    v = ini.half_width if ini.kind == "box" else ini.radius
+    return np.zeros(n) if v is None else np.asarray(v, dtype=float)
+
+
+def check_initial_lengths(sample: BaseModel, base: ScenarioSpec, where: str = "") -> None:
+    """``sample.initial``'s vectors have one value per DOF of the base scenario's vehicle."""
+    from ..sim.scenario import check_length
+
+    ini, veh = sample.initial, base.scenario.vehicle
+    for name in ("half_width", "radius"):
+        if getattr(ini, name) is not None:
+            check_length(f"{where}sample.initial.{name}", getattr(ini, name), veh)
+    if isinstance(ini.around, list):
+        for i, c in enumerate(ini.around):
+            check_length(f"{where}sample.initial.around[{i}]", c, veh)
+
+
 def check_pitch_range(sample: BaseModel, base: ScenarioSpec, reference_centres: list[Any],
                       where: str = "") -> None:
     """Reject sampling that could start a run at or beyond the pitch limit (the scenario's own
@@ -158,14 +180,17 @@ def check_pitch_range(sample: BaseModel, base: ScenarioSpec, reference_centres: 
     ini = sample.initial
     if ini.kind == "fixed":
         return
-    spread = ini.half_width[3] if ini.kind == "box" else ini.radius[3]
-    field = "half_width[3]" if ini.kind == "box" else "radius[3]"
+    veh = base.scenario.vehicle
+    n, pi = type(veh).n_dof(), type(veh).pitch_index
+    name = "half_width" if ini.kind == "box" else "radius"
+    spread = initial_spread(ini, n)[pi]
+    field = f"{name}[{pi}]"
     if isinstance(ini.around, list):
-        centres = [c[3] for c in ini.around]
+        centres = [c[pi] for c in ini.around]
     elif ini.around == "reference":
-        centres = [float(c[3]) for c in reference_centres]
+        centres = [float(c[pi]) for c in reference_centres]
     else:
-        centres = [float(np.asarray(base.scenario.eta0)[3])]
+        centres = [float(np.asarray(base.scenario.eta0)[pi])]
     worst = max(abs(c) for c in centres) + spread
     try:
         check_initial_pitch(worst, base.config.pitch_limit_deg, f"{where}sample.initial.{field}")

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..blocks import DOF_NAMES, unstack
+from ..blocks import unstack
 from .sampling import Sweep
 
 METRIC_COLUMNS = (("max_abs_tau_commanded", "max_tau_c"), ("max_abs_tau_applied", "max_tau_sat"),
@@ -51,12 +51,13 @@ def _row(sweep: Sweep, cell: int, sample: int, scn: Any, m: dict[str, Any], stat
     e0 = eta0 - eta_d0
     row["init_pos_error"] = float(np.linalg.norm(e0[:3]))
     row["init_att_error"] = float(np.linalg.norm(e0[3:]))
+    row["vehicle"] = type(scn.vehicle).kind
     fault = scn.actuator.fault
     row["fault_k_max"] = float(np.max(fault.k))
     row["fault_tau_a_max"] = float(np.max(np.abs(fault.tau_a)))
-    amp = np.asarray(scn.disturbance.amplitudes())
+    amp = np.broadcast_to(np.asarray(scn.disturbance.amplitudes(), dtype=float), eta0.shape)
     row["dist_amp_max"] = float(np.max(np.abs(amp)))
-    for j, dof in enumerate(DOF_NAMES):
+    for j, dof in enumerate(type(scn.vehicle).dof_names):
         row[f"settling_{dof}_s"] = _nan(m["settling_time_s"][j])
         row[f"ratio_{dof}"] = row[f"settling_{dof}_s"] / row["bound_s"]
         for key, col in METRIC_COLUMNS:

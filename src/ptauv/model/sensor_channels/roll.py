@@ -19,7 +19,7 @@ class Roll(SensorChannel):
     100 Hz and σ = 0.2°. Ignored on a vehicle without roll (the paper's 5-DOF model)."""
 
     measures = ('phi',)
-    key = 5
+    key = 64
     rate: Any = param(100.0, units="Hz", gt=0, doc="roll rate (AHRS)")
     sigma: Any = param(0.2 * _DEG, units="rad", ge=0, doc="roll noise σ")
     bias: Any = param(0.0, units="rad", doc="roll bias")

@@ -19,7 +19,7 @@ class RollRate(SensorChannel):
     100 Hz and σ = 0.1 °/s. Ignored on a vehicle without roll (the paper's 5-DOF model)."""
 
     measures = ('p',)
-    key = 6
+    key = 65
     rate: Any = param(100.0, units="Hz", gt=0, doc="roll-rate rate (gyro)")
     sigma: Any = param(0.1 * _DEG, units="rad/s", ge=0, doc="roll-rate noise σ")
     bias: Any = param(0.0, units="rad/s", doc="roll-rate bias")
