@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ptauv import ActuatorParams, Scenario, FaultSchedule, ParameterError, SimConfig, VehicleParams
+from ptauv import ActuatorParams, FaultSchedule, ParameterError, Scenario, SimConfig, VehicleParams
 from ptauv.model.actuators import applied_input, lumped_disturbance, solve_fault_loop
 
 

@@ -86,12 +86,17 @@ def dof_info(vehicle: Any) -> str:
     return f"{type(vehicle).kind} ({', '.join(type(vehicle).dof_names)})"
 
 
-def check_length(field: str, value: Any, vehicle: Any, scalar_ok: bool = False) -> None:
-    """``value`` has one entry per DOF of ``vehicle`` (or is one number, with ``scalar_ok``);
-    otherwise a :class:`~ptauv.blocks.ParameterError` naming ``field`` and the length."""
+def check_length(field: str, value: Any, vehicle: Any, scalar_ok: bool = False,
+                 batch: tuple[int, ...] = ()) -> None:
+    """``value`` has one entry per DOF of ``vehicle`` along its last axis (or is one number,
+    with ``scalar_ok``: shape () or ``batch``, a batch's leading shape); otherwise a
+    :class:`~ptauv.blocks.ParameterError` naming ``field`` and the length. Shapes only, so
+    traced values pass through."""
     n = type(vehicle).n_dof()
-    a = np.asarray(value)
-    if (a.ndim == 0 and scalar_ok) or (a.ndim > 0 and a.shape[-1] == n):
+    shape = tuple(np.shape(value))
+    if shape[-1:] == (n,) or (scalar_ok and shape in ((), tuple(batch))):
         return
-    raise ParameterError(field, a, f"{n} values, one per DOF of the {dof_info(vehicle)} vehicle"
-                         + (" (or one for every DOF)" if scalar_ok else ""))
+    shown = value if isinstance(value, (list, tuple)) or not hasattr(value, "shape") else (
+        np.asarray(value) if not hasattr(value, "aval") else f"an array of shape {shape}")
+    raise ParameterError(field, shown, f"{n} values, one per DOF of the {dof_info(vehicle)} "
+                         "vehicle" + (" (or one for every DOF)" if scalar_ok else ""))

@@ -241,8 +241,9 @@ def check_dof_lengths(scn: Scenario) -> None:
     """Every per-DOF vector of the scenario has one value per DOF of its vehicle (a scalar where
     the parameter accepts one); a :class:`~ptauv.blocks.ParameterError` names the field as
     files write it and the length expected."""
+    batch = tuple(np.shape(scn.eta0))[:-1]  # a stacked batch's leading shape
     for path, spec, v in _dof_params(scn):
-        check_length(_file_path(path), v, scn.vehicle, spec.scalar_ok)
+        check_length(_file_path(path), v, scn.vehicle, spec.scalar_ok, batch)
 
 
 def fit_vector(v: Any, n: int) -> Any:
