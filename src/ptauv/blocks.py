@@ -345,12 +345,13 @@ def _post_init(self: Any) -> None:
                 continue
             if is_concrete(v):
                 arr = spec.check(v)
+                vector = spec.size is not None or (spec.dof and arr.ndim > 0)
                 if getattr(self, "_ptauv_config", False):  # hashable: floats and tuples
-                    if spec.size is not None:
+                    if vector:
                         object.__setattr__(self, f.name, tuple(float(x) for x in arr))
                     elif isinstance(v, (int, np.integer)):
                         object.__setattr__(self, f.name, float(v))
-                elif spec.size is not None:  # vectors become float64 arrays
+                elif vector:  # vectors become float64 arrays
                     if not isinstance(v, np.ndarray) or v.dtype != np.float64:
                         object.__setattr__(self, f.name, arr)
                 elif isinstance(v, (int, np.integer)):  # scalars stay Python floats / arrays

@@ -1,16 +1,25 @@
 """Ocean current (``[current]``): constant, or first-order Gauss–Markov, in the NED frame.
 
-The plant integrates the velocity relative to the water, ν_r = ν − [Rᵀ V_cⁿ; 0; 0], for an
+The plant integrates the velocity relative to the water, ν_r = ν − [Rᵀ V_cⁿ; 0] (0: the angular components), for an
 irrotational current V_cⁿ = [north, east, down] [m/s] (T. I. Fossen, *Handbook of Marine Craft
 Hydrodynamics and Motion Control*, 2nd ed., Wiley 2021, chapter 10 "Environmental forces and
 moments", section 10.3 "Ocean currents"; the relative-velocity equations of motion):
 
-    η̇ = J(η) ν_r + [V_cⁿ; 0; 0],   M ν̇_r + C(ν_r) ν_r + D(ν_r) ν_r + g(η) = τ_act.
+    η̇ = J(η) ν_r + [V_cⁿ; 0],   M ν̇_r + C(ν_r) ν_r + D(ν_r) ν_r + g(η) = τ_act.
 
-Assumption (stated by the issue and kept): the vehicle is neutrally buoyant and the current is
-irrotational and slowly varying, so the Froude–Krylov force cancels the rigid-body term
-m Rᵀ V̇_cⁿ and the current enters only through ν_r. The controller and the observer see the
-velocity over ground, ν = ν_r + [Rᵀ V_cⁿ; 0; 0] (what a DVL locked on the bottom and a gyro
+For a constant irrotational current this is exact whatever the vehicle's weight and buoyancy:
+with ν_c = [Rᵀ V_cⁿ; 0], ν̇_c = −ω × ν_c in the body frame, so the rigid-body terms satisfy
+M_RB ν̇ + C_RB(ν)ν = M_RB ν̇_r + C_RB(ν_r)ν_r (Fossen 2021, Property 10.1; the products, not the
+matrices, are what is used here) and the added mass and damping act on ν_r. For a current that
+varies in time (Gauss–Markov) the model neglects the net effect of the water's acceleration on
+the body: the Froude–Krylov force ρ∇ Rᵀ V̇_cⁿ (at the centre of buoyancy r_b) against the
+rigid-body term m Rᵀ V̇_cⁿ (at r_g), i.e. (m − ρ∇) Rᵀ V̇_cⁿ and (m r_g − ρ∇ r_b) × Rᵀ V̇_cⁿ.
+They cancel for a neutrally buoyant vehicle with r_g = r_b; for the BlueROV2 Heavy preset
+(m − ρ∇ = 0.1 kg, |r_g − r_b| = 1 cm) the neglected force is 0.1 kg times the current's
+acceleration, against hull forces of newtons, for the slowly varying currents this model is
+for (correlation times of minutes). The current is
+irrotational (no angular component). The controller and the observer see the
+velocity over ground, ν = ν_r + [Rᵀ V_cⁿ; 0] (what a DVL locked on the bottom and a gyro
 measure); what the current does to the model they use is part of their lumped disturbance.
 
 Gauss–Markov: each component is an Ornstein–Uhlenbeck process around ``velocity`` with
@@ -79,14 +88,14 @@ def _rt(tr: Any, vc: Array) -> Array:
 
 
 def ground_velocity(tr: Any, nu_r: Array, vc: Array) -> Array:
-    """ν = ν_r + [Rᵀ V_cⁿ; 0; 0]: body-frame velocity over ground from the relative one (the
-    last two entries of J⁻¹[V_c; 0; 0] are 0)."""
+    """ν = ν_r + [Rᵀ V_cⁿ; 0]: body-frame velocity over ground from the relative one (the
+    angular entries of J⁻¹[V_c; 0] are 0)."""
     return nu_r + _rt(tr, vc)
 
 
 def ground_acceleration(eta: Array, eta_dot: Array, nud_r: Array, vc: Array) -> Array:
     """ν̇ = ν̇_r + d/dt(Rᵀ(η)) V_cⁿ for a current held over the step: the rotation's rate of
-    change along η̇, differentiated exactly for the model's R(θ, ψ) (``jax.jvp``)."""
+    change along η̇, differentiated exactly for the vehicle's R (``jax.jvp``)."""
     from .plant import trig
 
     _, d = jax.jvp(lambda e: _rt(trig(e), vc), (eta,), (eta_dot,))
