@@ -1,9 +1,10 @@
 """Ocean current (``[current]``): constant, or first-order Gauss–Markov, in the NED frame.
 
-The plant integrates the velocity relative to the water, ν_r = ν − [Rᵀ V_cⁿ; 0] (0: the angular components), for an
-irrotational current V_cⁿ = [north, east, down] [m/s] (T. I. Fossen, *Handbook of Marine Craft
-Hydrodynamics and Motion Control*, 2nd ed., Wiley 2021, chapter 10 "Environmental forces and
-moments", section 10.3 "Ocean currents"; the relative-velocity equations of motion):
+The plant integrates the velocity relative to the water, ν_r = ν − [Rᵀ V_cⁿ; 0] (0: the
+angular components), for an irrotational current V_cⁿ = [north, east, down] [m/s]
+(T. I. Fossen, *Handbook of Marine Craft Hydrodynamics and Motion Control*, 2nd ed., Wiley
+2021, chapter 10 "Environmental forces and moments", section 10.3 "Ocean currents"; the
+relative-velocity equations of motion):
 
     η̇ = J(η) ν_r + [V_cⁿ; 0],   M ν̇_r + C(ν_r) ν_r + D(ν_r) ν_r + g(η) = τ_act.
 
