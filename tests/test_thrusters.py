@@ -5,14 +5,8 @@ import pytest
 
 import ptauv  # noqa: F401  (x64)
 from ptauv.layout_file import layout_from_dict, load_layout
-from ptauv.model.thrusters import (
-    Thruster,
-    ThrusterError,
-    ThrusterLayout,
-    attainability,
-    failure_table,
-    intercepts,
-)
+from ptauv.model.attainability import attainability, failure_table, intercepts
+from ptauv.model.thrusters import Thruster, ThrusterError, ThrusterLayout
 
 TAU_MAX = np.array([50.0, 100.0, 100.0, 50.0, 50.0])
 

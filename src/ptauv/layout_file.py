@@ -275,7 +275,8 @@ def render_layout(name: str, lay: ThrusterLayout, tau_max: Any, failures: int) -
     tables must not wrap). ``tau_max``: the box, one value per row of the layout's B."""
     import numpy as np
 
-    from .model.thrusters import ROW_NAMES, ROW_SYMBOLS, failure_table
+    from .model.attainability import failure_table
+    from .model.thrusters import ROW_NAMES, ROW_SYMBOLS
 
     tau_max = np.asarray(tau_max, dtype=float)
     m = lay.n_dof
