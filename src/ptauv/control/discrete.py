@@ -50,7 +50,7 @@ from ..frames import FORCE_UNITS
 from ..integrate import rk4_step
 from ..model.actuators import saturate
 from ..model.thrusters import ThrusterSystem
-from ..model.vehicle import Vehicle, check_length
+from ..model.vehicle import Vehicle, adapt_to_vehicle, check_block_lengths, check_length
 from ..paper import PAPER_TAU_MAX
 from .base import Controller, Observer, require_implementable
 from .signals import Signals, from_state
@@ -137,24 +137,33 @@ class DiscreteController:
             raise ParameterError("substeps", self.substeps, "a whole number ≥ 1")
         require_implementable(self.observer, "observer", self.observer.kind, SAMPLED_WHY)
         check_length("tau_max", self.tau_max, self.model)
+        for name in ("controller", "observer"):
+            check_block_lengths(getattr(self, name), self.model,
+                                name=lambda p, name=name: f"{name}.{p}")
 
     @classmethod
     def create(cls, controller: Controller, observer: Observer, model: Vehicle,
                tau_max: Any, period: float, *, substeps: int | None = None,
                delay: bool = False, thrusters: ThrusterSystem | None = None
                ) -> DiscreteController:
-        """Build one; ``substeps`` defaults to ``ceil(period / 1 ms)`` (internal step ≤ 1 ms)."""
+        """Build one; ``substeps`` defaults to ``ceil(period / 1 ms)`` (internal step ≤ 1 ms).
+        Per-DOF parameters of the controller and observer still at a uniform default (a gain
+        of 4 on every DOF, ζ̂(0) = 0) are given the model's number of DOFs."""
         if substeps is None:
             substeps = max(1, math.ceil(float(period) / MAX_SUBSTEP - 1e-9))
+        n = type(model).n_dof()
+        controller, observer = adapt_to_vehicle(controller, n), adapt_to_vehicle(observer, n)
         return cls(controller=controller, observer=observer, model=model, tau_max=tau_max,
                    thrusters=thrusters, period=period, substeps=substeps, delay=delay)
 
     # -- the equations ------------------------------------------------------------------------
     def signals(self, measurement: Array, reference: Any, t: Array) -> Signals:
-        """What the controller and observer see: the measurement and the reference at t."""
+        """What the controller and observer see: the measurement (η then ν) and the reference
+        (η_d, η̇_d, η̈_d) at t; a 5-component reference on a 6-DOF model gets roll 0."""
         y = jnp.asarray(measurement)
         n = y.shape[-1] // 2
-        return from_state(jnp.asarray(t, dtype=jnp.float64), y[:n], y[n:], reference)
+        ref = self.model.lift_reference(tuple(jnp.asarray(r) for r in reference), None)
+        return from_state(jnp.asarray(t, dtype=jnp.float64), y[:n], y[n:], ref)
 
     def init(self, measurement: Array, reference: Any, t: Array | float = 0.0) -> DiscreteState:
         """The state at the first sample t (default 0 s)."""

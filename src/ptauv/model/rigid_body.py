@@ -44,6 +44,12 @@ class Trig6(NamedTuple):
     cps: Array
 
 
+def mv(A: Array, x: Array) -> Array:
+    """A x for a small matrix, as multiplies and a sum (XLA fuses them with their neighbours;
+    a ``dot`` of a 3×3 or 6×6 would be a kernel of its own, ``benchmarks/RESULTS.md``)."""
+    return jnp.sum(A * x[None, :], axis=1)
+
+
 def trig6(eta: Array) -> Trig6:
     return Trig6(jnp.sin(eta[3]), jnp.cos(eta[3]), jnp.sin(eta[4]), jnp.cos(eta[4]),
                  jnp.sin(eta[5]), jnp.cos(eta[5]))
@@ -68,7 +74,7 @@ def t_matrix(tr: Trig6) -> Array:
 
 def J6_mul(tr: Trig6, x: Array) -> Array:
     """J(η) x = [R x₁; T x₂]."""
-    return jnp.concatenate([rotation(tr) @ x[:3], t_matrix(tr) @ x[3:]])
+    return jnp.concatenate([mv(rotation(tr), x[:3]), mv(t_matrix(tr), x[3:])])
 
 
 def J6_inv_mul(tr: Trig6, x: Array) -> Array:
@@ -76,12 +82,12 @@ def J6_inv_mul(tr: Trig6, x: Array) -> Array:
     sph, cph, sth, cth, _, _ = tr
     z, o = jnp.zeros_like(sph), jnp.ones_like(sph)
     t_inv = jnp.array([[o, z, -sth], [z, cph, cth * sph], [z, -sph, cth * cph]])
-    return jnp.concatenate([rotation(tr).T @ x[:3], t_inv @ x[3:]])
+    return jnp.concatenate([mv(rotation(tr).T, x[:3]), mv(t_inv, x[3:])])
 
 
 def J6_T_mul(tr: Trig6, x: Array) -> Array:
     """J(η)ᵀ x = [Rᵀ x₁; Tᵀ x₂]."""
-    return jnp.concatenate([rotation(tr).T @ x[:3], t_matrix(tr).T @ x[3:]])
+    return jnp.concatenate([mv(rotation(tr).T, x[:3]), mv(t_matrix(tr).T, x[3:])])
 
 
 def J6_dot_mul(tr: Trig6, nu: Array, x: Array) -> Array:
@@ -96,8 +102,8 @@ def J6_dot_mul(tr: Trig6, nu: Array, x: Array) -> Array:
     dT_dphi = jnp.array([[z, cph * sth / cth, -sph * sth / cth], [z, -sph, -cph],
                          [z, cph / cth, -sph / cth]])
     dT_dth = jnp.array([[z, sph / c2, cph / c2], [z, z, z], [z, sph * sth / c2, cph * sth / c2]])
-    return jnp.concatenate([rotation(tr) @ jnp.cross(w, x[:3]),
-                            (dT_dphi * dphi + dT_dth * dth) @ x[3:]])
+    return jnp.concatenate([mv(rotation(tr), jnp.cross(w, x[:3])),
+                            mv(dT_dphi * dphi + dT_dth * dth, x[3:])])
 
 
 def skew(a: Array) -> Array:
@@ -107,6 +113,30 @@ def skew(a: Array) -> Array:
 
 
 _HALF_PI = np.pi / 2
+
+
+def _cholesky(A: Array) -> list[list[Array]]:
+    """The lower Cholesky factor of a small SPD matrix, as nested lists of scalars (unrolled)."""
+    n = A.shape[-1]
+    L: list[list[Any]] = [[None] * n for _ in range(n)]
+    for j in range(n):
+        s = A[j, j] - sum(L[j][k] * L[j][k] for k in range(j))
+        L[j][j] = jnp.sqrt(s)
+        for i in range(j + 1, n):
+            L[i][j] = (A[i, j] - sum(L[i][k] * L[j][k] for k in range(j))) / L[j][j]
+    return L
+
+
+def _chol_solve(L: list[list[Array]], x: Array) -> Array:
+    """(L Lᵀ)⁻¹ x by forward and back substitution (unrolled)."""
+    n = len(L)
+    y: list[Any] = []
+    for i in range(n):
+        y.append((x[i] - sum(L[i][k] * y[k] for k in range(i))) / L[i][i])
+    z: list[Any] = [None] * n
+    for i in reversed(range(n)):
+        z[i] = (y[i] - sum(L[k][i] * z[k] for k in range(i + 1, n))) / L[i][i]
+    return jnp.stack(z)
 
 
 @register("vehicle", "rigid6")
@@ -151,6 +181,12 @@ class RigidBody6(Vehicle):
     pitch_index = 4
 
     def _validate(self) -> None:
+        if np.ndim(self.m) > 0:  # a stacked batch: check every vehicle of it
+            import jax
+
+            for i in range(np.shape(self.m)[0]):
+                jax.tree_util.tree_map(lambda a, i=i: np.asarray(a)[i], self)._validate()
+            return
         M = np.asarray(self.M_matrix())
         if not np.all(np.linalg.eigvalsh(0.5 * (M + np.swapaxes(M, -1, -2))) > 0):
             raise ParameterError("vehicle.added_mass", np.asarray(self.added_mass),
@@ -175,44 +211,48 @@ class RigidBody6(Vehicle):
         return jnp.array([[ix, -ixy, -ixz], [-ixy, iy, -iyz], [-ixz, -iyz, iz]])
 
     def M_matrix(self) -> Array:
-        """M = M_RB + M_A (6×6)."""
+        """M = M_RB + M_A (6×6), built entry by entry (no scatter: cheap to recompute in the
+        loop, and loop-invariant there)."""
         m = jnp.asarray(self.m)
         Sg = skew(jnp.asarray(self.r_g))
         I_b = self.inertia_tensor() - m * (Sg @ Sg)
         top = jnp.concatenate([m * jnp.eye(3), -m * Sg], axis=1)
         bottom = jnp.concatenate([m * Sg, I_b], axis=1)
-        M_A = jnp.diag(jnp.asarray(self.added_mass))
-        c = jnp.asarray(self.added_mass_coupling)
-        for k, (i, j) in enumerate(_UPPER):
-            M_A = M_A.at[i, j].set(c[k]).at[j, i].set(c[k])
-        return jnp.concatenate([top, bottom], axis=0) + M_A
+        return jnp.concatenate([top, bottom], axis=0) + self._added_mass_matrix()
+
+    def _added_mass_matrix(self) -> Array:
+        d, c = jnp.asarray(self.added_mass), jnp.asarray(self.added_mass_coupling)
+        k = {ij: n for n, ij in enumerate(_UPPER)}
+        return jnp.stack([jnp.stack([d[i] if i == j else c[k[(min(i, j), max(i, j))]]
+                                     for j in range(6)]) for i in range(6)])
 
     def D_linear(self) -> Array:
-        D = jnp.diag(jnp.asarray(self.linear_damping))
-        c = jnp.asarray(self.linear_damping_coupling)
-        for k, (i, j) in enumerate(_OFF):
-            D = D.at[i, j].set(c[k])
-        return D
+        d, c = jnp.asarray(self.linear_damping), jnp.asarray(self.linear_damping_coupling)
+        k = {ij: n for n, ij in enumerate(_OFF)}
+        return jnp.stack([jnp.stack([d[i] if i == j else c[k[(i, j)]] for j in range(6)])
+                          for i in range(6)])
 
     def M_mul(self, x: Array) -> Array:
-        return self.M_matrix() @ x
+        return mv(self.M_matrix(), x)
 
     def M_inv_mul(self, x: Array) -> Array:
-        return jnp.linalg.solve(self.M_matrix(), x)
+        """M⁻¹ x by an unrolled Cholesky factorisation of the symmetric positive definite M
+        (elementwise operations XLA fuses, and hoists out of the loop: M is constant)."""
+        return _chol_solve(_cholesky(self.M_matrix()), x)
 
     def coriolis(self, nu: Array) -> Array:
         """C(ν)ν from M (Fossen Thm 3.2)."""
         M = self.M_matrix()
         n1, n2 = nu[:3], nu[3:]
-        a = M[:3, :3] @ n1 + M[:3, 3:] @ n2
-        b = M[3:, :3] @ n1 + M[3:, 3:] @ n2
+        a = mv(M[:3, :3], n1) + mv(M[:3, 3:], n2)
+        b = mv(M[3:, :3], n1) + mv(M[3:, 3:], n2)
         return jnp.concatenate([-jnp.cross(a, n2), -jnp.cross(a, n1) - jnp.cross(b, n2)])
 
     def coriolis_matrix(self, nu: Array) -> Array:
         M = self.M_matrix()
         n1, n2 = nu[:3], nu[3:]
-        Sa = skew(M[:3, :3] @ n1 + M[:3, 3:] @ n2)
-        Sb = skew(M[3:, :3] @ n1 + M[3:, 3:] @ n2)
+        Sa = skew(mv(M[:3, :3], n1) + mv(M[:3, 3:], n2))
+        Sb = skew(mv(M[3:, :3], n1) + mv(M[3:, 3:], n2))
         return jnp.block([[jnp.zeros((3, 3)), -Sa], [-Sa, -Sb]])
 
     def damping_matrix(self, nu: Array) -> Array:
@@ -221,7 +261,7 @@ class RigidBody6(Vehicle):
 
     def damping(self, nu: Array) -> Array:
         """D(ν)ν."""
-        return self.D_linear() @ nu + jnp.asarray(self.quadratic_damping) * jnp.abs(nu) * nu
+        return mv(self.D_linear(), nu) + jnp.asarray(self.quadratic_damping) * jnp.abs(nu) * nu
 
     def restoring(self, tr: Trig6) -> Array:
         """g(η) (Fossen's gvect)."""
@@ -241,13 +281,13 @@ class RigidBody6(Vehicle):
         return self.coriolis(nu) + self.damping(nu) + self.restoring(tr)
 
     def kinetic_energy(self, nu: Array) -> Array:
-        return 0.5 * nu @ self.M_mul(nu)
+        return 0.5 * jnp.sum(nu * self.M_mul(nu))
 
     def potential_energy(self, eta: Array) -> Array:
         """U = (B − W) z − e₃ᵀ R (W r_g − B r_b): dU/dt = νᵀ g(η)."""
         W, B = self.weight(), self.buoyancy()
         v = W * jnp.asarray(self.r_g) - B * jnp.asarray(self.r_b)
-        return (B - W) * eta[2] - rotation(trig6(eta))[2] @ v
+        return (B - W) * eta[2] - jnp.sum(rotation(trig6(eta))[2] * v)
 
     def with_model_error(self, mismatch: Any) -> RigidBody6:
         """Relative errors [%] per DOF on the diagonal added mass, linear and quadratic

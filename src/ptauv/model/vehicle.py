@@ -12,12 +12,14 @@ wrong length is refused naming the field and the length expected
 from __future__ import annotations
 
 import abc
+import dataclasses
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
 from jax import Array
 
-from ..blocks import ParameterError
+from ..blocks import Param, ParameterError
 
 
 class Vehicle(abc.ABC):
@@ -100,3 +102,55 @@ def check_length(field: str, value: Any, vehicle: Any, scalar_ok: bool = False,
         np.asarray(value) if not hasattr(value, "aval") else f"an array of shape {shape}")
     raise ParameterError(field, shown, f"{n} values, one per DOF of the {dof_info(vehicle)} "
                          "vehicle" + (" (or one for every DOF)" if scalar_ok else ""))
+
+
+def dof_params(block: Any, path: tuple[str, ...] = ()) -> list[tuple[str, Param, Any]]:
+    """(file path, declaration, value) of every per-DOF parameter of ``block`` and its nested
+    blocks (``dof=True``)."""
+    out = []
+    for f in dataclasses.fields(block):
+        spec = f.metadata.get("ptauv")
+        v = getattr(block, f.name)
+        if isinstance(spec, Param) and spec.dof and v is not None:
+            out.append((".".join(path + (f.name,)), spec, v))
+        elif f.metadata.get("ptauv_block") and v is not None:
+            out += dof_params(v, path + (f.name,))
+    return out
+
+
+def check_block_lengths(block: Any, vehicle: Any, batch: tuple[int, ...] = (),
+                        name: Callable[[str], str] = lambda p: p) -> None:
+    """Every per-DOF vector of ``block`` and its nested blocks has one value per DOF of
+    ``vehicle`` (:func:`check_length`); ``name`` maps a parameter's path to the field name the
+    message uses."""
+    for path, spec, v in dof_params(block):
+        check_length(name(path), v, vehicle, spec.scalar_ok, batch)
+
+
+def fit_vector(v: Any, n: int) -> Any:
+    """A uniform vector (all entries equal) given ``n`` entries; any other left as it is."""
+    a = np.asarray(v, dtype=float)
+    if a.ndim == 1 and a.shape[0] != n and a.size and np.all(a == a[0]):
+        return (float(a[0]),) * n
+    return v
+
+
+def adapt_to_vehicle(block: Any, n: int) -> Any:
+    """``block`` with every per-DOF parameter still at a uniform default (the same value for
+    every DOF, e.g. a PD gain of 4) given ``n`` values; the others — the paper's faults,
+    disturbance, limits, initial state — must be given for a vehicle of another size. Files use
+    it for every block once the vehicle is known."""
+    changes: dict[str, Any] = {}
+    for f in dataclasses.fields(block):
+        spec = f.metadata.get("ptauv")
+        v = getattr(block, f.name)
+        if isinstance(spec, Param) and spec.dof and isinstance(spec.default, tuple):
+            a = np.asarray(v)
+            if len(set(spec.default)) == 1 and a.ndim == 1 and a.shape[0] != n and \
+                    np.array_equal(a, np.asarray(spec.default, dtype=float)):
+                changes[f.name] = (spec.default[0],) * n
+        elif f.metadata.get("ptauv_block") and v is not None and hasattr(v, "__dataclass_fields__"):
+            new = adapt_to_vehicle(v, n)
+            if new is not v:
+                changes[f.name] = new
+    return dataclasses.replace(block, **changes) if changes else block

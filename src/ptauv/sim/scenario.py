@@ -26,7 +26,14 @@ from ..model.params import VehicleParams
 from ..model.references import Reference
 from ..model.sensors import SensorSet
 from ..model.thrusters import ThrusterSystem
-from ..model.vehicle import Vehicle, check_length, dof_info
+from ..model.vehicle import (  # noqa: F401  (re-exported: the shell's helpers)
+    Vehicle,
+    adapt_to_vehicle,
+    check_block_lengths,
+    check_length,
+    dof_info,
+    fit_vector,
+)
 from ..paper import PAPER_ETA0_IC1
 from .config import SimConfig
 
@@ -113,6 +120,25 @@ class Scenario:
         if self.controller_model is None:
             return self.vehicle
         return self.controller_model.apply(self.vehicle)
+
+    @classmethod
+    def on_vehicle(cls, vehicle: Vehicle, **fields: Any) -> Scenario:
+        """A scenario for ``vehicle`` (e.g. a 6-DOF :class:`~ptauv.model.rigid_body.
+        RigidBody6`): every block given in ``fields`` and every default block with its per-DOF
+        parameters still at a uniform default (zeros, a gain of 4 on every DOF) given the
+        vehicle's number of DOFs (:func:`~ptauv.model.vehicle.adapt_to_vehicle`), and ν(0) = 0
+        by default. The paper's non-uniform defaults (faults, disturbance, limits, η(0)) must be
+        given for another vehicle: the scenario refuses them, naming the field."""
+        n = type(vehicle).n_dof()
+        fields.setdefault("nu0", (0.0,) * n)
+        built = {}
+        for f in dataclasses.fields(cls):
+            if f.name == "vehicle" or not f.metadata.get("ptauv_block"):
+                continue
+            block = fields.get(f.name, f.default if f.default is not dataclasses.MISSING
+                               else f.default_factory())
+            built[f.name] = None if block is None else adapt_to_vehicle(block, n)
+        return cls(vehicle=vehicle, **{**fields, **built})
 
     def label(self) -> str:
         """What ran, for titles and tables: the controller's and the observer's labels."""
@@ -219,20 +245,6 @@ def replace_at(scn: Any, path: tuple[str, ...], **changes: Any) -> Any:
     return dataclasses.replace(scn, **{head: replace_at(getattr(scn, head), rest, **changes)})
 
 
-def _dof_params(block: Any, path: tuple[str, ...] = ()) -> list[tuple[str, Param, Any]]:
-    """(file path, declaration, value) of every per-DOF parameter of ``block`` and its nested
-    blocks (``dof=True``)."""
-    out = []
-    for f in dataclasses.fields(block):
-        spec = f.metadata.get("ptauv")
-        v = getattr(block, f.name)
-        if isinstance(spec, Param) and spec.dof and v is not None:
-            out.append((".".join(path + (f.name,)), spec, v))
-        elif f.metadata.get("ptauv_block") and v is not None:
-            out += _dof_params(v, path + (f.name,))
-    return out
-
-
 def _file_path(path: str) -> str:
     return f"initial.{path}" if path in ("eta0", "nu0") else path
 
@@ -242,34 +254,4 @@ def check_dof_lengths(scn: Scenario) -> None:
     the parameter accepts one); a :class:`~ptauv.blocks.ParameterError` names the field as
     files write it and the length expected."""
     batch = tuple(np.shape(scn.eta0))[:-1]  # a stacked batch's leading shape
-    for path, spec, v in _dof_params(scn):
-        check_length(_file_path(path), v, scn.vehicle, spec.scalar_ok, batch)
-
-
-def fit_vector(v: Any, n: int) -> Any:
-    """A uniform vector (all entries equal) given ``n`` entries; any other left as it is."""
-    a = np.asarray(v, dtype=float)
-    if a.ndim == 1 and a.shape[0] != n and a.size and np.all(a == a[0]):
-        return (float(a[0]),) * n
-    return v
-
-
-def adapt_to_vehicle(block: Any, n: int) -> Any:
-    """``block`` with every per-DOF parameter still at a uniform default (the same value for
-    every DOF, e.g. a PD gain of 4) given ``n`` values; the others — the paper's faults,
-    disturbance, limits, initial state — must be given for a vehicle of another size. Files use
-    it for every block once the vehicle is known."""
-    changes: dict[str, Any] = {}
-    for f in dataclasses.fields(block):
-        spec = f.metadata.get("ptauv")
-        v = getattr(block, f.name)
-        if isinstance(spec, Param) and spec.dof and isinstance(spec.default, tuple):
-            a = np.asarray(v)
-            if len(set(spec.default)) == 1 and a.ndim == 1 and a.shape[0] != n and \
-                    np.array_equal(a, np.asarray(spec.default, dtype=float)):
-                changes[f.name] = (spec.default[0],) * n
-        elif f.metadata.get("ptauv_block") and v is not None and hasattr(v, "__dataclass_fields__"):
-            new = adapt_to_vehicle(v, n)
-            if new is not v:
-                changes[f.name] = new
-    return dataclasses.replace(block, **changes) if changes else block
+    check_block_lengths(scn, scn.vehicle, batch, _file_path)
