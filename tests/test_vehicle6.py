@@ -219,3 +219,27 @@ def test_a_python_scenario_on_a_six_dof_vehicle():
     assert np.shape(scn.controller.kp) == (6,) and np.shape(scn.nu0) == (6,)
     with pytest.raises(Exception, match=r"actuator\.tau_max = .*6 values"):
         Scenario.on_vehicle(RigidBody6(), eta0=(0.0,) * 6)
+
+
+def test_falsify_searches_a_six_dof_vehicle(tmp_path):
+    from ptauv import toml_io
+    from ptauv.falsify import falsify_from_dict, run_falsify
+
+    d = _plain(simulation={"t_final": 2.0})
+    d["name"] = "rov"
+    (tmp_path / "rov.toml").write_text(toml_io.dumps(d))
+    raw = {"name": "rov_falsify", "base": "rov.toml", "seed": 1, "t_final": 2.0,
+           "log_interval": 0.05, "budget": 8, "batch": 4,
+           "search": {"initial": {"eta0": {"low": [-0.2, 1.8, -0.1, -0.2, -0.2, -0.2],
+                                           "high": [0.2, 2.2, 0.1, 0.2, 0.2, 0.2]}}},
+           "objective": {"kind": "robustness", "window_start": 1.0},
+           "gradient": {"share": 0.0}}
+    fz = falsify_from_dict(raw, "f.toml", tmp_path)
+    assert len(fz.dims) == 6 and fz.dims[3].name == "initial.eta0[3]"
+    doc = run_falsify(fz, tmp_path / "out", figures=False, log=lambda *_: None)
+    assert np.isfinite(doc["worst_objective_rerun"]) and doc["monte_carlo_runs"] > 0
+    worst = load_scenario(tmp_path / "out" / "worst.toml")
+    assert np.shape(worst.scenario.eta0) == (6,)
+    bad = {**raw, "search": {"initial": {"eta0": {"low": [0.0] * 5, "high": [0.1] * 5}}}}
+    with pytest.raises(Exception, match=r"search\.initial\.eta0"):
+        falsify_from_dict(bad, "f.toml", tmp_path)

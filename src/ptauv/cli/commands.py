@@ -113,7 +113,8 @@ def run(scenario: Annotated[str, typer.Argument(help="preset name or TOML scenar
 
 
 @app.command()
-def reproduce(case: Annotated[str, typer.Argument(help="case1, case2, all or robustness")],
+def reproduce(case: Annotated[str, typer.Argument(
+        help="case1, case2, all, robustness or bluerov2")],
               out: OutOpt = Path("out/case1"), t_final: TFinalOpt = None,
               progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
               overwrite: OverwriteOpt = False) -> None:
@@ -134,8 +135,16 @@ def reproduce(case: Annotated[str, typer.Argument(help="case1, case2, all or rob
                 run_robustness(out, t_final=t_final, progress=progress, log=say)
             say(f"report: {out}/robustness.md")
             return
+        if case == "bluerov2":
+            from ..reproduce.bluerov2 import run_bluerov2
+
+            with output_dir(out, "bluerov2", overwrite=overwrite):
+                run_bluerov2(out, t_final=t_final, progress=progress, log=say)
+            say(f"report: {out}/bluerov2.md")
+            return
         if case not in CASES:
-            fail(f"unknown case '{case}': choose one of {', '.join(CASES)}, robustness")
+            fail(f"unknown case '{case}': choose one of {', '.join(CASES)}, robustness, "
+                 "bluerov2")
         pin()
         load_presets(presets(case), t_final)  # validate the override before anything runs
         check_dir(out, "reproduce", overwrite=overwrite)

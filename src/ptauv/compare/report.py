@@ -273,7 +273,7 @@ def make_figures(cmp: Any, table: pd.DataFrame, out: Path) -> list[Path]:
     figs: list[Path] = []
     fig_dir = out / "figures"
     for s in cmp.scenarios:
-        if not s.nominal:
+        if not s.nominal or not s.sweep.spec.trajectories:  # no saved trajectories
             continue
         runs = []
         for i, c in enumerate(cmp.controllers):

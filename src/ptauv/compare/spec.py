@@ -61,6 +61,8 @@ class CompareFile(StudyHeader):
     log_interval: float = Field(0.01, gt=0, allow_inf_nan=False,
                                 description="metrics/trajectory sampling [s]")
     common: dict[str, Any] = Field({}, description="scenario tables applied to every scenario")
+    trajectories: bool = Field(True, description="save the trajectories of the single-run "
+                               "scenarios (NetCDF, for the figures); false: the table only")
     controllers: dict[str, dict[str, Any]] = Field(min_length=1)
     scenarios: dict[str, dict[str, Any]] = Field(min_length=1)
 
@@ -235,7 +237,8 @@ def compare_from_dict(raw: dict[str, Any], source: str = "<dict>",
                 name=f"{spec.name}-{s_label}", description=spec.description, base=s_label,
                 runs=meta.runs, seed=spec.seed, chunk_size=spec.chunk_size,
                 log_interval=spec.log_interval, t_final=spec.t_final, sample=meta.sample,
-                trajectories=[f"c{i:02d}-s000000" for i in range(len(cells))] if nominal else [])
+                trajectories=[f"c{i:02d}-s000000" for i in range(len(cells))]
+                if nominal and spec.trajectories else [])
         except ValidationError as exc:
             raise CompareError(_errors(exc, f"scenarios.{s_label}", source)) from None
         sweep = Sweep(sw_spec, cells[0].spec, tuple(cells), source,

@@ -198,15 +198,16 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     carry0 = Carry(k0, flat0, hold0, zero_i, zero_i - 1, flat0, vc0, meas0)
     acc0 = None
     if mi is not None:
-        acc0 = (online.init(n_dof) if not batched
-                else jax.vmap(lambda _: online.init(n_dof))(zero_i))
+        n_thr = 0 if one.thrusters is None else one.thrusters.n
+        acc0 = (online.init(n_dof, n_thr=n_thr) if not batched
+                else jax.vmap(lambda _: online.init(n_dof, n_thr=n_thr))(zero_i))
     n_outer = n_steps // cfg.log_every
     (carry, acc), logs = jax.lax.scan(outer, (carry0, acc0), None, length=n_outer + 1)
     if batched:  # scan stacks time first: (time, run, …) → (run, time, …)
         logs = jax.tree_util.tree_map(lambda a: jnp.moveaxis(a, 0, 1), logs)
     i_fail = jnp.where(carry.code == FAIL_NONFINITE,
                        jnp.argmin(jnp.isfinite(carry.X_bad), axis=-1),
-                       jnp.where(carry.code == FAIL_PITCH, 3, 0))
+                       jnp.where(carry.code == FAIL_PITCH, pitch, 0))
     final = jax.vmap(unravel)(carry.X) if batched else unravel(carry.X)
     return SimResult(logs, final, carry.code, carry.k_fail, i_fail, acc)
 

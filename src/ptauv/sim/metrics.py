@@ -163,21 +163,48 @@ def metrics_from_arrays(t: np.ndarray, eta_e: np.ndarray, tau_c: np.ndarray,
                         tau_sat: np.ndarray, F_r: np.ndarray, f_l: np.ndarray,
                         bound_s: float | None, tau_max: Sequence[float],
                         tol: Sequence[float] = DEFAULT_TOL,
-                        observer_t0: float = 0.0) -> dict[str, Any]:
+                        observer_t0: float = 0.0,
+                        thrust: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                        ) -> dict[str, Any]:
     """The SPEC section 9 metrics of one run from its (time, dof) arrays, as plain Python values
     (None for NaN: never settled / no data). ``bound_s`` is the controller's guaranteed settling
     bound, or ``None`` for a controller without one: then ``bound_s``, ``settled_within_bound``
-    and ``max_abs_error_after`` are ``None`` ("no bound")."""
+    and ``max_abs_error_after`` are ``None`` ("no bound"). ``thrust``: with thrusters, the
+    logged (f_cmd, tau_box, tau_alloc), adding :func:`thrust_entries`."""
     st = settling_time(t, eta_e, tol)
     rms, tail_max = error_after(t, eta_e, st)
     ch = chattering_index(t, tau_c)
-    after = error_after(t, eta_e, np.full(5, bound_s))[1] if bound_s is not None else None
+    after = (error_after(t, eta_e, np.full(np.shape(eta_e)[-1], bound_s))[1]
+             if bound_s is not None else None)
     sat_any = float(np.mean(np.any(np.abs(np.asarray(tau_c)) > np.asarray(tau_max), axis=1)))
-    return assemble(bound_s, tol, st, max_abs(tau_c), max_abs(tau_sat), tau_max,
-                    saturation_fraction(tau_c, tau_max),
-                    observer_error_max_after(t, F_r, f_l, observer_t0), np.abs(eta_e[-1]), rms,
-                    after, ch["early"], ch["late"], tail_max, sat_any,
-                    integral_measures(t, eta_e, tau_sat, tau_c, tau_max))
+    out = assemble(bound_s, tol, st, max_abs(tau_c), max_abs(tau_sat), tau_max,
+                   saturation_fraction(tau_c, tau_max),
+                   observer_error_max_after(t, F_r, f_l, observer_t0), np.abs(eta_e[-1]), rms,
+                   after, ch["early"], ch["late"], tail_max, sat_any,
+                   integral_measures(t, eta_e, tau_sat, tau_c, tau_max))
+    if thrust is not None:
+        f, box, alloc = (np.asarray(a, dtype=float) for a in thrust)
+        out.update(thrust_entries(max_abs(f), float(np.mean(allocation_short(box, alloc)))))
+    return out
+
+
+def allocation_short(tau_box: Any, tau_alloc: Any, xp: Any = np) -> Any:
+    """Per sample (last axis: DOFs): the allocation fell short of the box command, max_i
+    |τ_alloc,i − τ_box,i| > 10⁻⁶ (1 + max_i |τ_box,i|) — the thrusters could not deliver it
+    (``xp``: NumPy, or ``jax.numpy`` inside the loop; a NaN sample counts as not short)."""
+    gap = xp.max(xp.abs(tau_alloc - tau_box), axis=-1)
+    return gap > 1e-6 * (1.0 + xp.max(xp.abs(tau_box), axis=-1))
+
+
+def thrust_entries(peak: np.ndarray, short_fraction: float) -> dict[str, Any]:
+    """The thruster metrics of a run with a thruster layer: ``peak_thrust`` (max |f_cmd| per
+    thruster [N]), ``peak_thrust_max`` (the largest [N]) and ``allocation_short_fraction`` (the
+    fraction of log samples where the allocation fell short of the box command)."""
+    peak = np.asarray(peak, dtype=float)
+    return {"peak_thrust": _lst(peak),
+            "peak_thrust_max": _num(float(np.nanmax(peak)) if np.any(np.isfinite(peak))
+                                    else np.nan),
+            "allocation_short_fraction": _num(float(short_fraction))}
 
 
 def assemble(bound_s: float | None, tol: Sequence[float], settle: np.ndarray,

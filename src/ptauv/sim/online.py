@@ -30,7 +30,7 @@ import numpy as np
 from jax import Array
 
 from ..integrate import trapezoid_increment
-from .metrics import DEFAULT_TOL, assemble
+from .metrics import DEFAULT_TOL, assemble, thrust_entries
 
 T_SPLIT = 5.0
 """The chattering index's split time [s] (as :func:`ptauv.sim.metrics.chattering_index`)."""
@@ -80,6 +80,8 @@ class Accumulators(NamedTuple):
     tv: Array           # Σ |Δτ_c| over the run
     prev_e: Array       # e of the previous sample
     prev_u: Array       # sat(τ_c)/τ_max of the previous sample
+    thrust: Any = ()    # with thrusters: (max |f_cmd| per thruster, samples where the
+    # allocation falls short of the box command); () without (the loop is unchanged)
 
 
 def metric_inputs(scns: Any, tol: Any = DEFAULT_TOL) -> MetricInputs:
@@ -94,15 +96,18 @@ def metric_inputs(scns: Any, tol: Any = DEFAULT_TOL) -> MetricInputs:
         obs_t0=jnp.asarray([float(scn.observer.error_window_start()) for scn in scns]))
 
 
-def init(n: int = 5, dtype: Any = jnp.float64) -> Accumulators:
-    """Accumulators before the first sample (``n``: the vehicle's DOFs)."""
+def init(n: int = 5, dtype: Any = jnp.float64, n_thr: int = 0) -> Accumulators:
+    """Accumulators before the first sample (``n``: the vehicle's DOFs; ``n_thr``: its
+    thrusters, 0 without a thruster layer)."""
     z = jnp.zeros(n, dtype)
     nan = jnp.full(n, jnp.nan, dtype)
     zi = jnp.zeros(n, jnp.int64)
     z2 = jnp.zeros(2, dtype)
     return Accumulators(jnp.asarray(0, jnp.int64), zi - 1, z, zi, nan, nan, zi, nan,
                         jnp.full(n, -jnp.inf, dtype), zi, z, z, z, jnp.asarray(0.0, dtype),
-                        z, z, z, jnp.asarray(0, jnp.int64), z, z, z, z2, z2, z, z, z, z)
+                        z, z, z, jnp.asarray(0, jnp.int64), z, z, z, z2, z2, z, z, z, z,
+                        (jnp.full(n_thr, jnp.nan, dtype), jnp.asarray(0, jnp.int64))
+                        if n_thr else ())
 
 
 def _norms(e: Array) -> Array:
@@ -168,7 +173,19 @@ def update(acc: Accumulators, t: Array, log: dict[str, Array], masked: Array,
         tv=jnp.where(first, acc.tv, acc.tv + dtv),
         prev_e=e,
         prev_u=u,
+        thrust=_thrust(acc.thrust, log, masked),
     )
+
+
+def _thrust(th: Any, log: dict[str, Array], masked: Array) -> Any:
+    if not th:
+        return th
+    from .metrics import allocation_short
+
+    f = jnp.where(masked, jnp.nan, log["f_cmd"])
+    short = allocation_short(jnp.where(masked, jnp.nan, log["tau_box"]),
+                             jnp.where(masked, jnp.nan, log["tau_alloc"]), jnp)
+    return _nanmax(th[0], jnp.abs(f)), th[1] + short
 
 
 def finish(acc: Any, times: np.ndarray, bound_s: float | None, tau_max: Any,
@@ -194,11 +211,14 @@ def finish(acc: Any, times: np.ndarray, bound_s: float | None, tau_max: Any,
     tail_max = np.where(np.isnan(settle) | (tail_n == 0), np.nan, np.asarray(acc.tail_max))
     integrals = {k: np.asarray(getattr(acc, k)) for k in ("iae", "ise", "itae", "iae_norm",
                                                           "itae_norm", "energy", "tv")}
-    return assemble(bound_s, tol, settle, np.asarray(acc.max_tc), np.asarray(acc.max_ts), tau_max,
-                    np.asarray(acc.sat_n) / n, np.asarray(acc.obs_max),
-                    np.asarray(acc.final_err), rms, after,
-                    np.asarray(acc.tv_early) / span_e, np.asarray(acc.tv_late) / span_l,
-                    tail_max, int(acc.sat_any_n) / n, integrals)
+    out = assemble(bound_s, tol, settle, np.asarray(acc.max_tc), np.asarray(acc.max_ts),
+                   tau_max, np.asarray(acc.sat_n) / n, np.asarray(acc.obs_max),
+                   np.asarray(acc.final_err), rms, after,
+                   np.asarray(acc.tv_early) / span_e, np.asarray(acc.tv_late) / span_l,
+                   tail_max, int(acc.sat_any_n) / n, integrals)
+    if acc.thrust:
+        out.update(thrust_entries(np.asarray(acc.thrust[0]), int(acc.thrust[1]) / n))
+    return out
 
 
 def finish_batch(res: Any, times: np.ndarray, scns: Any, tol: Any = DEFAULT_TOL

@@ -284,5 +284,7 @@ def run_metrics(ds: Any, bound_s: float | None, tau_max: Sequence[float],
                 tol: Sequence[float] = DEFAULT_TOL, observer_t0: float = 0.0) -> dict[str, Any]:
     """The SPEC section 9 metrics of a single-run Dataset (see :func:`metrics_from_arrays`)."""
     get = lambda v: series(ds, v)
+    thrust = ((get("f_cmd"), get("tau_box"), get("tau_alloc")) if "f_cmd" in ds else None)
     return metrics_from_arrays(ds["time"].values, get("eta_e"), get("tau_c"), get("tau_sat"),
-                               get("F_r"), get("f_l"), bound_s, tau_max, tol, observer_t0)
+                               get("F_r"), get("f_l"), bound_s, tau_max, tol, observer_t0,
+                               thrust)

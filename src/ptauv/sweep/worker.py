@@ -47,6 +47,8 @@ def _row(sweep: Sweep, cell: int, sample: int, scn: Any, m: dict[str, Any], stat
     row["settled"] = m["settling_time_overall_s"] is not None
     for key in SCALAR_COLUMNS:
         row[key] = _nan(m[key])
+    row["peak_thrust_max"] = _nan(m.get("peak_thrust_max"))  # NaN: no thruster layer
+    row["allocation_short_fraction"] = _nan(m.get("allocation_short_fraction"))
     eta0 = np.asarray(scn.eta0)
     e0 = eta0 - eta_d0
     row["init_pos_error"] = float(np.linalg.norm(e0[:3]))
