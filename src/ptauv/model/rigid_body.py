@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
@@ -182,17 +183,16 @@ class RigidBody6(Vehicle):
 
     def _validate(self) -> None:
         if np.ndim(self.m) > 0:  # a stacked batch: check every vehicle of it
-            import jax
-
             for i in range(np.shape(self.m)[0]):
                 jax.tree_util.tree_map(lambda a, i=i: np.asarray(a)[i], self)._validate()
             return
-        M = np.asarray(self.M_matrix())
+        with jax.ensure_compile_time_eval():  # concrete values, even when built under a trace
+            M = np.asarray(self.M_matrix())
+            D = np.asarray(self.D_linear())
         if not np.all(np.linalg.eigvalsh(0.5 * (M + np.swapaxes(M, -1, -2))) > 0):
             raise ParameterError("vehicle.added_mass", np.asarray(self.added_mass),
                                  "M = M_RB + M_A symmetric positive definite",
                                  "the inertia including added mass must be positive")
-        D = np.asarray(self.D_linear())
         if not np.all(np.linalg.eigvalsh(0.5 * (D + np.swapaxes(D, -1, -2))) > -1e-12):
             raise ParameterError("vehicle.linear_damping", np.asarray(self.linear_damping),
                                  "a linear damping whose symmetric part is positive "

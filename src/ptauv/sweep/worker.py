@@ -102,7 +102,8 @@ def run_chunk(sweep: Sweep, cell: int, start: int, stop: int,
     mi = metric_inputs(scns_all, spec.metrics.tol)
     res = jax.tree_util.tree_map(np.asarray,
                                  jax.device_get(run_batch(batch, cfg, mi, logs=bool(wanted))))
-    for key, arr in [*res.logs.items(), *res.metrics._asdict().items()]:
+    for key, arr in [*res.logs.items(), *((jax.tree_util.keystr(p), a) for p, a
+                                            in jax.tree_util.tree_leaves_with_path(res.metrics))]:
         if np.issubdtype(arr.dtype, np.floating) and arr.dtype != np.float64:
             raise TypeError(f"worker returned {key} as {arr.dtype}: float64 (x64) is required")
     scns = scns_all[:n]
