@@ -1,7 +1,9 @@
 """Trajectories of every preset and of three runs of the example sweep against the values
 recorded with ptauv 0.1.0 before the design refactor (tests/data/regression/, 20 s of each preset
 logged every 0.1 s; 10 s of the sweep runs); the baseline presets added in 0.3.0 against values
-recorded with 0.3.0 (``presets_v0.3.0.npz``, same format).
+recorded with 0.3.0 (``presets_v0.3.0.npz``, same format); the BlueROV2 Heavy presets added in
+0.7.0 (6-DOF, eight thrusters) against values recorded with 0.7.0 (``presets_v0.7.0.npz``, 10 s
+logged every 0.1 s: their compile dominates, and 10 s covers the approach and settling).
 
 The refactor itself reproduced them bit for bit. The flat loop carry of 0.2.0 (one state
 vector instead of one per component, for speed) changes the fusion of the RK4 arithmetic and so
@@ -24,14 +26,25 @@ from ptauv.sweep import load_sweep
 ROOT = Path(__file__).parent
 _V010 = np.load(ROOT / "data" / "regression" / "presets_v0.1.0.npz")
 _V030 = np.load(ROOT / "data" / "regression" / "presets_v0.3.0.npz")  # presets added in 0.3.0
-DATA = {**{k: _V010[k] for k in _V010.files}, **{k: _V030[k] for k in _V030.files}}
+_P070 = ROOT / "data" / "regression" / "presets_v0.7.0.npz"  # BlueROV2 presets, 0.7.0
+_V070 = np.load(_P070) if _P070.is_file() else {}  # missing: test_every_preset_is_covered fails
+DATA = {**{k: f[k] for f in (_V010, _V030) for k in f.files},
+        **{k: _V070[k] for k in getattr(_V070, "files", [])}}
+VARS = ("eta", "nu", "tau_c", "tau_sat", "F_r", "f_l")
+HORIZON = {"bluerov2": 10.0}
+"""Recorded horizon [s] per preset family (default 20 s)."""
 
 
 TOL = {"case1": {"eta": 1e-10, "nu": 1e-10, "tau_c": 1e-9, "tau_sat": 1e-9, "F_r": 1e-9,
                   "f_l": 1e-9},
        "case2": {"eta": 1e-8, "nu": 5e-7, "tau_c": 0.02, "tau_sat": 0.02, "F_r": 0.02,
-                 "f_l": 0.02}}
-"""Case 2's ν tolerance is set by the loop's own conditioning: near 2.1–2.3 s the heave error
+                 "f_l": 0.02},
+       "bluerov2": {"eta": 1e-8, "nu": 1e-8, "tau_c": 1e-5, "tau_sat": 1e-5, "F_r": 1e-5,
+                    "f_l": 1e-5}}
+"""The BlueROV2 tolerances are looser than Case 1's by the 6-DOF loop's conditioning: the
+active-set allocator and the ptsmo observer's sign terms (forces to 1e-5 N of 50 N).
+
+Case 2's ν tolerance is set by the loop's own conditioning: near 2.1–2.3 s the heave error
 crosses zero through the non-Lipschitz sig^{1−p1} term, and a one-ulp change of η(0) or of a
 vehicle coefficient moves the heave velocity there by 1.74e-7 m/s (measured 2026-12-17) — the
 difference found between the AVX-512 machine that recorded the data and an AMD EPYC machine
@@ -48,11 +61,17 @@ sig^{1−p1}: a one-ulp change of η(0) moves the logged heave τ_c there by 0.0
 tolerance elsewhere."""
 
 
+def record(name: str):
+    """The regression run of preset ``name``: (Dataset, spec)."""
+    spec = load_scenario(name).with_config(t_final=HORIZON.get(name.split("_")[0], 20.0),
+                                           log_interval=0.1)
+    return ptauv.simulate(spec.scenario, spec.config), spec
+
+
 @pytest.mark.parametrize("name", preset_names())
 def test_preset_trajectories_are_unchanged(name):
-    spec = load_scenario(name).with_config(t_final=20.0, log_interval=0.1)
-    ds = ptauv.simulate(spec.scenario, spec.config)
     case = name.split("_")[0]
+    ds, spec = record(name)
     t = ds.time.values
     window = (t >= CASE2_WINDOW[0]) & (t < CASE2_WINDOW[1]) if case == "case2" else t < -1
     for var, atol in TOL[case].items():
@@ -82,3 +101,11 @@ def test_example_sweep_samples_are_unchanged():
 def test_every_preset_is_covered():
     recorded = {k.split("/")[0] for k in DATA if not k.startswith("sweep_")}
     assert recorded == set(preset_names())
+
+
+if __name__ == "__main__":  # record the data of new presets: python tests/test_regression.py V NAME…
+    import sys
+
+    version, names = sys.argv[1], sys.argv[2:]
+    out = {f"{n}/{v}": record(n)[0][v].values for n in names for v in VARS}
+    np.savez_compressed(ROOT / "data" / "regression" / f"presets_{version}.npz", **out)

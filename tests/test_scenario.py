@@ -19,7 +19,8 @@ def test_every_case1_run_has_a_preset():
         sf = load_scenario(n)
         assert sf.name == n
         scn, cfg = sf.build()
-        assert cfg.dt == 1e-3 and cfg.t_final == 100.0
+        # the paper's presets run its 100 s; the BlueROV2 presets 60 s (docs/bluerov2.md)
+        assert cfg.dt == 1e-3 and cfg.t_final == (60.0 if n.startswith("bluerov2") else 100.0)
 
 
 def test_preset_values():
