@@ -26,7 +26,8 @@ def test_study_definition():
     assert conds["rate50_delay"][2]["simulation"] == {"control_period": 0.02,
                                                       "control_delay": True}
     # the levant observer runs the conditions without a thruster fault; ptsmo all of them
-    assert len(spec["scenarios"]) == 29 + 5
+    assert conds["T1_stuck_rev_aware"][2]["thrusters"]["fault_aware"] is True
+    assert len(spec["scenarios"]) == 31 + 5
     lay = load_scenario("bluerov2_heavy").scenario.thrusters
     assert np.all(lay.f_max == F_MAX) and np.all(lay.f_min == F_MIN)
     for c in CONTROLLERS.values():  # every baseline preset exists and is on the BlueROV2

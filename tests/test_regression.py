@@ -103,7 +103,7 @@ def test_every_preset_is_covered():
     assert recorded == set(preset_names())
 
 
-if __name__ == "__main__":  # record the data of new presets: python tests/test_regression.py V NAME…
+if __name__ == "__main__":  # record new presets: python tests/test_regression.py VERSION NAME…
     import sys
 
     version, names = sys.argv[1], sys.argv[2:]

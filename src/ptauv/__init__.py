@@ -9,7 +9,7 @@ pydantic.
 
 from . import jax_config  # noqa: F401  (x64 must be on before any JAX array is created)
 
-__version__ = "0.6.0"
+__version__ = "0.7.0"
 
 from . import registry  # noqa: E402
 from .blocks import BODY_NAMES, DOF_NAMES, ParameterError, stack, unstack  # noqa: E402

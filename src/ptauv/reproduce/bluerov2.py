@@ -14,7 +14,8 @@ with its eight T200 thrusters at 16 V, the spiral at 0.2 m/s, the paper's initia
 - conditions: (a) healthy; (b) each single thruster failure from 5 s, dead (no thrust), stuck
   at full forward and stuck at full reverse thrust, with a fault-blind allocator; (c) the
   default sensor set; (d) 50 Hz control with a one-sample delay; (e) the controller's and
-  observer's model 20 % off (added mass, damping and z_B all +20 %, or all −20 %).
+  observer's model 20 % off (added mass, damping and z_B all +20 %, or all −20 %); (f) two of
+  the stuck thrusters of (b) again with fault-aware allocation 0.5 s after the onset.
 
 It runs as one comparison (``ptauv.compare``; table only, no trajectories) and writes
 ``bluerov2.md`` (the table and, per controller, where the predefined-time guarantee holds and
@@ -43,6 +44,12 @@ OBSERVERS = {"ptsmo": None, "levant": {"kind": "levant", "L": 2000.0}}
 FAULT_ONSET = 5.0
 THRUSTERS = 8
 F_MAX, F_MIN = 51.44, -39.91  # the layout's T200 limits at 16 V [N]
+AWARE = ((0, "stuck_rev"), (5, "stuck_rev"))
+"""The faults (thruster index, mode) also run with fault-aware allocation: a horizontal and a
+vertical thruster stuck at full reverse, both lost by every controller with the fault-blind
+allocator."""
+DETECTION_DELAY = 0.5
+"""Onset to the fault-aware allocator knowing the fault [s]."""
 
 
 def _thruster_fault(j: int, mode: str) -> dict[str, Any]:
@@ -76,6 +83,10 @@ def conditions(quick: bool = False) -> list[tuple[str, str, dict[str, Any]]]:
                                                   "control_delay": True}}),
             ("model_plus20", "e", {"controller_model": pct(20.0)}),
             ("model_minus20", "e", {"controller_model": pct(-20.0)})]
+    for j, mode in AWARE:  # (f): the same faults, allocated knowing them after a delay
+        tables = _thruster_fault(j, mode)
+        tables["thrusters"].update(fault_aware=True, detection_delay=DETECTION_DELAY)
+        out.append((f"T{j + 1}_{mode}_aware", "f", tables))
     return out
 
 
@@ -89,7 +100,7 @@ def compare_spec(t_final: float = 30.0, quick: bool = False,
         if observers is not None and o_label not in observers:
             continue
         for label, group, tables in conditions(quick):
-            if o_label != "ptsmo" and group == "b":
+            if o_label != "ptsmo" and group in ("b", "f"):
                 continue  # thruster faults: the observer whose L_o covers them
             entry: dict[str, Any] = {"base": PRESET, **tables}
             if o_table is not None:
@@ -215,7 +226,8 @@ def write_report(rows: pd.DataFrame, out: Path, t_final: float,
     rows.to_csv(out / "bluerov2.csv", index=False)
     L = ["# The paper's predefined-time claims on the BlueROV2 Heavy\n",
          f"Preset `{PRESET}` (docs/bluerov2.md): 6-DOF rigid body of von Benzon et al. (2022), "
-         "eight T200 thrusters at 16 V (allocation on the 6×8 matrix, fault-blind), spiral of "
+         "eight T200 thrusters at 16 V (allocation on the 6×8 matrix, fault-blind except in "
+         f"the `_aware` conditions: fault-aware {DETECTION_DELAY:g} s after the onset), spiral of "
          f"radius 2 m at 0.2 m/s, initial errors 0.5 m / 10° / 20°, {t_final:g} s, "
          "tolerance 1 cm / 0.005 rad (max with 3σ under sensor noise). Thruster faults from "
          f"{FAULT_ONSET:g} s: dead, stuck at +{F_MAX} N or {F_MIN} N. Outcome: *within T_c* — "
