@@ -39,7 +39,7 @@ def test_quick_study_writes_its_report(tmp_path):
     rows = run_bluerov2(tmp_path, t_final=6.0, progress=False, log=lambda s: None, workers=0,
                         quick=True)
     assert len(rows) == 2 * 2 and set(rows["condition"]) == {"healthy", "T1_stuck_fwd"}
-    report = (tmp_path / "bluerov2.md").read_text()
+    report = (tmp_path / "report.md").read_text()
     assert "Where the predefined-time guarantee holds" in report
     assert "**pt_smc** with `ptsmo` (bound 15 s)" in report
     assert "**pd**" not in report.split("## Every run")[0]  # no bound to lose

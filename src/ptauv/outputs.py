@@ -48,7 +48,7 @@ COMMAND_OUTPUTS: dict[str, tuple[str, ...]] = {
     "run": ("results", "figures", "metrics.json"),
     "reproduce": ("results", "figures", "metrics.json", "report.md", "case1", "case2"),
     "robustness": ("compare", "figures", "robustness.md", "robustness.csv"),
-    "bluerov2": ("compare", "bluerov2.md", "bluerov2.csv"),
+    "bluerov2": ("compare", "report.md", "bluerov2.csv"),
     "sweep": ("chunks", "trajectories", "runs.parquet", "runs.csv", "summary.md", "sweep.json",
               "only", "figures"),
     "compare": ("runs", "scenarios", "table.md", "table.csv", "compare.parquet",
@@ -60,7 +60,7 @@ COMMAND_OUTPUTS: dict[str, tuple[str, ...]] = {
 """Every top-level name each command writes into its ``--out`` (besides :data:`COMMON`)."""
 RESUMABLE = ("sweep", "compare")
 SIGNATURES = (("sweep.json", "sweep"), ("compare.json", "compare"), ("falsify.json", "falsify"),
-              ("tune.json", "tune"), ("robustness.md", "robustness"), ("bluerov2.md", "bluerov2"),
+              ("tune.json", "tune"), ("robustness.md", "robustness"), ("bluerov2.csv", "bluerov2"),
               ("report.md", "reproduce"),
               ("metrics.json", "run"))
 """How the owner of a directory written before the marker existed is recognised."""

@@ -140,7 +140,7 @@ def reproduce(case: Annotated[str, typer.Argument(
 
             with output_dir(out, "bluerov2", overwrite=overwrite):
                 run_bluerov2(out, t_final=t_final, progress=progress, log=say)
-            say(f"report: {out}/bluerov2.md")
+            say(f"report: {out}/report.md")
             return
         if case not in CASES:
             fail(f"unknown case '{case}': choose one of {', '.join(CASES)}, robustness, "

@@ -18,7 +18,7 @@ with its eight T200 thrusters at 16 V, the spiral at 0.2 m/s, the paper's initia
   the stuck thrusters of (b) again with fault-aware allocation 0.5 s after the onset.
 
 It runs as one comparison (``ptauv.compare``; table only, no trajectories) and writes
-``bluerov2.md`` (the table and, per controller, where the predefined-time guarantee holds and
+``report.md`` (the table and, per controller, where the predefined-time guarantee holds and
 where it stops, with the measured reason) and ``bluerov2.csv``.
 """
 
@@ -220,7 +220,7 @@ def _why(r: pd.Series) -> str:
 
 def write_report(rows: pd.DataFrame, out: Path, t_final: float,
                  scan: pd.DataFrame | None = None) -> None:
-    """bluerov2.md and bluerov2.csv (``scan``: :func:`tc_scan`'s table)."""
+    """report.md and bluerov2.csv (``scan``: :func:`tc_scan`'s table)."""
     out.mkdir(parents=True, exist_ok=True)
     rows = rows.assign(outcome=[_outcome(r) for _, r in rows.iterrows()])
     rows.to_csv(out / "bluerov2.csv", index=False)
@@ -268,4 +268,4 @@ def write_report(rows: pd.DataFrame, out: Path, t_final: float,
                  f"{'—' if not np.isfinite(st) else f'{st:.3g}'} | "
                  f"{r['peak_thrust_N']:.1f} | {r['box_saturation']:.3f} | "
                  f"{r['allocation_short']:.3f} | {r['chattering']:.3g} |")
-    (out / "bluerov2.md").write_text("\n".join(L) + "\n")
+    (out / "report.md").write_text("\n".join(L) + "\n")
