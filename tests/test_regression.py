@@ -39,10 +39,14 @@ TOL = {"case1": {"eta": 1e-10, "nu": 1e-10, "tau_c": 1e-9, "tau_sat": 1e-9, "F_r
                   "f_l": 1e-9},
        "case2": {"eta": 1e-8, "nu": 5e-7, "tau_c": 0.02, "tau_sat": 0.02, "F_r": 0.02,
                  "f_l": 0.02},
-       "bluerov2": {"eta": 1e-8, "nu": 1e-8, "tau_c": 1e-5, "tau_sat": 1e-5, "F_r": 1e-5,
-                    "f_l": 1e-5}}
-"""The BlueROV2 tolerances are looser than Case 1's by the 6-DOF loop's conditioning: the
-active-set allocator and the ptsmo observer's sign terms (forces to 1e-5 N of 50 N).
+       "bluerov2": {"eta": 1e-8, "nu": 5e-7, "tau_c": 1e-3, "tau_sat": 1e-3, "F_r": 1e-3,
+                    "f_l": 1e-3}}
+"""The BlueROV2 tolerances are set by the 6-DOF loop's conditioning (the NFTSMC's fractional
+powers, the active-set allocator, the ptsmo observer's sign terms): the same presets compiled
+with XLA's two CPU loop emitters (with and without the suite's
+`--xla_cpu_use_fusion_emitters=false`) differ by 5.7e-12 m in η, 1.9e-8 m/s in ν and 7.1e-5 N
+in τ_c (NFTSMC; measured 2026-12-17), so η 1e-8, ν 5e-7, forces 1e-3 N (of a 50 N box); the
+data are recorded with the suite's flags.
 
 Case 2's ν tolerance is set by the loop's own conditioning: near 2.1–2.3 s the heave error
 crosses zero through the non-Lipschitz sig^{1−p1} term, and a one-ulp change of η(0) or of a
@@ -106,6 +110,9 @@ def test_every_preset_is_covered():
 if __name__ == "__main__":  # record new presets: python tests/test_regression.py VERSION NAME…
     import sys
 
+    from ptauv.jax_config import use_fast_compile_flags
+
+    use_fast_compile_flags()  # the compiler flags the suite runs with (tests/conftest.py)
     version, names = sys.argv[1], sys.argv[2:]
     out = {f"{n}/{v}": record(n)[0][v].values for n in names for v in VARS}
     np.savez_compressed(ROOT / "data" / "regression" / f"presets_{version}.npz", **out)
