@@ -36,9 +36,16 @@ OverwriteOpt = Annotated[bool, typer.Option(
 def _main(debug: Annotated[bool, typer.Option(
         "--debug", help="re-raise internal errors with their traceback")] = False) -> None:
     """Predefined-time fault-tolerant AUV trajectory tracking (ptauv)."""
+    _STATE["debug"] = debug
+
+
+def setup_jax() -> None:
+    """The command's JAX settings, before anything compiles: the fast compiler flags and the
+    persistent compilation cache (``docs/api.md``). Called on entering :func:`guard` (every
+    command that computes), not by the app's callback, so ``ptauv COMMAND --help`` does not
+    import JAX."""
     from ..jax_config import enable_compilation_cache, use_fast_compile_flags
 
-    _STATE["debug"] = debug
     use_fast_compile_flags()
     enable_compilation_cache()
 
@@ -71,8 +78,9 @@ def _anticipated() -> tuple[type[BaseException], ...]:
 @contextlib.contextmanager
 def guard(out: Path | None) -> Iterator[None]:
     """Map anticipated input errors to exit 2 and anything unexpected to exit 3 (traceback
-    saved), so no traceback reaches a user."""
+    saved), so no traceback reaches a user. Sets up JAX first (:func:`setup_jax`)."""
     try:
+        setup_jax()
         yield
     except typer.Exit:
         raise

@@ -17,6 +17,7 @@ from .common import (
     fail,
     guard,
     say,
+    setup_jax,
 )
 
 
@@ -177,6 +178,7 @@ def worker_cmd(
     import subprocess
     import sys
 
+    setup_jax()  # the XLA flags go into this process's environment, inherited by the workers
     cmd = [sys.executable, "-m", "distributed.cli.dask_worker", scheduler, "--nthreads", "1",
            "--nworkers", str(nworkers), "--preload", "ptauv.dask_preload", "--no-dashboard"]
     say("starting: " + " ".join(cmd[2:]))
