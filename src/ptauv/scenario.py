@@ -39,7 +39,6 @@ import dataclasses
 import re
 import tomllib
 from collections.abc import Mapping, Sequence
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +47,7 @@ from .blocks import ParameterError, to_plain
 from .layout_file import thruster_system, thrusters_table
 from .model.actuators import ActuatorParams
 from .model.thrusters import ThrusterError
+from .preset_index import preset_names, preset_path
 from .schema import REGISTRY_TABLES, Errors, build_block, param_line
 from .sim.config import SimConfig
 from .sim.metrics import MetricsConfig
@@ -248,15 +248,9 @@ def validate(data: Mapping[str, Any], source: str = "<dict>",
 # ---------------------------------------------------------------------------------------------
 # loading: presets, files, base inheritance, plugins
 # ---------------------------------------------------------------------------------------------
-def preset_names() -> list[str]:
-    """Names of the presets shipped with ptauv."""
-    files = resources.files("ptauv") / "presets"
-    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
-
-
 def preset_text(name: str) -> str:
     """The TOML text of a shipped preset."""
-    path = resources.files("ptauv") / "presets" / f"{name}.toml"
+    path = preset_path(name)
     if not path.is_file():
         raise ScenarioError(f"unknown preset '{name}'; available: {', '.join(preset_names())}")
     return path.read_text()

@@ -3,6 +3,7 @@ thrusters."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 from pathlib import Path
 from typing import Annotated
@@ -41,14 +42,20 @@ def version() -> None:
 @app.command()
 def scenarios() -> None:
     """List the preset scenarios shipped with ptauv."""
-    with guard(None):
-        from ..scenario import load_scenario, preset_names
+    from ..preset_index import preset_names, summary
 
-        for name in preset_names():
-            sf = load_scenario(name)
-            say(f"{name}  controller={sf.controller.kind} observer={sf.observer.kind} "
-                 f"aux={sf.controller.aux}")
-            say(f"    {sf.description}")
+    rows = {name: summary(name) for name in preset_names()}
+    with guard(None) if None in rows.values() else contextlib.nullcontext():
+        for name, row in rows.items():
+            if row is None:  # only the full loader can tell (JAX and the block declarations)
+                from ..scenario import load_scenario
+
+                sf = load_scenario(name)
+                row = {"controller": sf.controller.kind, "observer": sf.observer.kind,
+                       "aux": sf.controller.aux, "description": sf.description}
+            say(f"{name}  controller={row['controller']} observer={row['observer']} "
+                f"aux={row['aux']}")
+            say(f"    {row['description']}")
 
 
 @app.command()

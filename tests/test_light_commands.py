@@ -1,0 +1,72 @@
+"""Commands that compute nothing answer without importing JAX (issue 23): ``import ptauv`` is
+light, ``ptauv --help``, ``ptauv COMMAND --help`` and ``ptauv scenarios`` stay in the standard
+library, Typer and Rich; and the light preset summary agrees with the full loader."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from ptauv import registry
+from ptauv.preset_index import DEFAULT_AUX, preset_names, summary
+from ptauv.scenario import load_scenario
+
+
+def _modules_after(code: str) -> set[str]:
+    """Top-level module names imported by ``code`` run in a fresh interpreter."""
+    probe = textwrap.dedent(code) + textwrap.dedent("""
+        import sys
+        print(" ".join(sorted({m.split(".")[0] for m in sys.modules})), file=sys.stderr)
+        """)
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    return set(r.stderr.strip().splitlines()[-1].split())
+
+
+def _cli(*args: str) -> str:
+    return f"""
+        import sys
+        sys.argv = ["ptauv", *{list(args)!r}]
+        from ptauv.cli import app
+        try:
+            app()
+        except SystemExit:
+            pass
+        """
+
+
+def test_import_ptauv_is_light_and_float64_follows():
+    assert "jax" not in _modules_after("import ptauv")
+    out = subprocess.run([sys.executable, "-c", "import ptauv, jax, jax.numpy as jnp; "
+                          "print(jax.config.jax_enable_x64, jnp.ones(1).dtype, "
+                          "ptauv.Scenario().eta0.dtype)"],
+                         capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["True", "float64", "float64"]
+
+
+@pytest.mark.parametrize("args", [("--help",), ("run", "--help"), ("sweep", "--help"),
+                                  ("thrusters", "--help"), ("scenarios",)])
+def test_commands_that_compute_nothing_do_not_import_jax(args):
+    mods = _modules_after(_cli(*args))
+    assert "ptauv" in mods and "typer" in mods
+    assert not {"jax", "numpy", "xarray"} & mods
+
+
+def test_light_preset_summary_agrees_with_the_full_loader():
+    for name in preset_names():
+        row = summary(name)
+        assert row is not None, name  # every shipped preset is listed without JAX
+        sf = load_scenario(name)
+        assert row == {"controller": sf.controller.kind, "observer": sf.observer.kind,
+                       "aux": sf.controller.aux, "description": sf.description}, name
+
+
+def test_default_aux_table_matches_the_registry():
+    shipped = [k for k in registry.names("controller")
+               if registry.get("controller", k).__module__.startswith("ptauv.")]
+    assert set(shipped) == set(DEFAULT_AUX)  # plugins registered by other tests are left out
+    for kind in shipped:
+        assert DEFAULT_AUX[kind] == registry.create("controller", kind).aux, kind
+    assert summary("no_such_preset") is None
