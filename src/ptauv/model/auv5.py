@@ -45,30 +45,23 @@ def J_mul(tr: Trig, x: Array) -> Array:
     ])
 
 
-def J_inv_mul(tr: Trig, x: Array) -> Array:
-    """J(η)⁻¹ x = blockdiag(Rᵀ, diag(1, cos θ)) x: η-frame vector → body frame."""
+def _Rt_rows(tr: Trig, x: Array) -> list[Array]:
+    """The three rows of Rᵀ(θ, ψ) x[:3] (NED → body), the block J⁻¹ and Jᵀ share."""
     sth, cth, sps, cps = tr
     a, b, c = x[0], x[1], x[2]
-    return jnp.stack([
-        cps * cth * a + sps * cth * b - sth * c,
-        -sps * a + cps * b,
-        cps * sth * a + sps * sth * b + cth * c,
-        x[3],
-        cth * x[4],
-    ])
+    return [cps * cth * a + sps * cth * b - sth * c,
+            -sps * a + cps * b,
+            cps * sth * a + sps * sth * b + cth * c]
+
+
+def J_inv_mul(tr: Trig, x: Array) -> Array:
+    """J(η)⁻¹ x = blockdiag(Rᵀ, diag(1, cos θ)) x: η-frame vector → body frame."""
+    return jnp.stack([*_Rt_rows(tr, x), x[3], tr[1] * x[4]])
 
 
 def J_T_mul(tr: Trig, x: Array) -> Array:
-    """J(η)ᵀ x."""
-    sth, cth, sps, cps = tr
-    a, b, c = x[0], x[1], x[2]
-    return jnp.stack([
-        cps * cth * a + sps * cth * b - sth * c,
-        -sps * a + cps * b,
-        cps * sth * a + sps * sth * b + cth * c,
-        x[3],
-        x[4] / cth,
-    ])
+    """J(η)ᵀ x = blockdiag(Rᵀ, diag(1, 1/cos θ)) x."""
+    return jnp.stack([*_Rt_rows(tr, x), x[3], x[4] / tr[1]])
 
 
 def J_dot_mul(tr: Trig, nu: Array, x: Array) -> Array:
