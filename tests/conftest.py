@@ -14,3 +14,9 @@ ptauv.enable_compilation_cache()  # the tests' own cache (PTAUV_CACHE_DIR above)
 from ptauv.jax_config import use_fast_compile_flags  # noqa: E402
 
 assert use_fast_compile_flags() or os.environ.get("PTAUV_XLA_DEFAULTS") == "1"
+
+if os.environ.get("PTAUV_TEST_PROFILE"):  # where the suite's time goes (tests/_compile_profile.py)
+    import _compile_profile as _profile  # noqa: E402
+
+    _profile.install()
+    pytest_runtest_protocol = _profile.pytest_runtest_protocol

@@ -84,8 +84,9 @@ def test_gradients_agree_with_finite_differences_where_the_loop_is_smooth():
                          jnp.asarray(prob.scored), prob.tol, prob.tau_max, 20.0)[1]
 
     c1 = float(scn.controller.C1)
-    ad = float(jax.grad(f)(jnp.asarray(c1)))
-    fd_c1 = (float(f(c1 + 1e-5)) - float(f(c1 - 1e-5))) / 2e-5
+    ad = float(jax.jit(jax.grad(f))(jnp.asarray(c1)))
+    fj = jax.jit(f)  # one compiled program for both evaluations
+    fd_c1 = (float(fj(jnp.asarray(c1 + 1e-5))) - float(fj(jnp.asarray(c1 - 1e-5)))) / 2e-5
     assert ad == pytest.approx(fd_c1, rel=1e-5), (ad, fd_c1)
 
 

@@ -106,3 +106,31 @@ def test_integral_measures_known_signals():
     assert d["ise_position"] == pytest.approx(8 / 3 + 8.0, rel=1e-6)
     assert d["peak_tau_c_normalised"] == pytest.approx(1.0 / 100.0)
     assert d["saturation_fraction_any"] == 0.0
+
+
+def test_fast_csv_writer_is_byte_for_byte_pandas(tmp_path):
+    """results.write_csv ≡ DataFrame.to_csv(index=False, float_format="%.12e"): NaN, ±inf, −0.0,
+    float32, ints, bools, strings that need quoting, a quoted header, rows with and without NaN."""
+    import pandas as pd
+
+    from ptauv.sim.results import write_csv
+
+    rng = np.random.default_rng(0)
+    n = 301
+    d = {"run": np.array(["c00-s000001", 'a,"b', "x\ny", "", None] * (n // 5) + ["z"] * (n % 5),
+                         dtype=object), "time": np.arange(n) * 0.01}
+    for j in range(8):
+        d[f"v{j}"] = rng.normal(size=n) * 10.0 ** rng.integers(-300, 300, size=n)
+    d["v3"][::7] = np.nan
+    d["v4"][::11] = np.inf
+    d["v4"][::17] = -np.inf
+    d["v5"][::13] = -0.0
+    d["f32"] = rng.normal(size=n).astype(np.float32)
+    d["i"] = np.arange(n) - 150
+    d["b"] = rng.random(n) > 0.5
+    d['a,"b'] = np.ones(n)
+    df = pd.DataFrame(d)
+    for frame in (df, df.drop(columns=["v3"]), df[["time"]], df.iloc[:0]):
+        frame.to_csv(tmp_path / "pandas.csv", index=False, float_format="%.12e")
+        write_csv(frame, tmp_path / "fast.csv")
+        assert (tmp_path / "fast.csv").read_bytes() == (tmp_path / "pandas.csv").read_bytes()

@@ -84,6 +84,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         vg = jax.vmap(g, in_axes=(list(axes), *rest_axes), axis_size=size)
         return lambda s_, *rest: vg(jax.tree_util.tree_leaves(s_), *rest)
 
+    @jax.jit  # traced and lowered once however often it is called; XLA inlines it (same program)
     def rhs(s_: Scenario, t: Array, x: Array, **kw: Any) -> tuple[Array, dict[str, Array]]:
         dX, o = closed_loop(s_, t, unravel(x), **kw)
         return ravel_pytree(dX)[0], o
@@ -96,8 +97,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     def logged_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any
                    ) -> dict[str, Array]:
         X = unravel(x)
-        _, o = closed_loop(s_, k * dt, X, vc=vc, meas=meas,
-                           held=hold[0] if sampled else None)
+        _, o = rhs(s_, k * dt, x, vc=vc, meas=meas, held=hold[0] if sampled else None)
         return {"eta": X.eta, "nu": X.nu, **o}
 
     def sample_one(s_: Scenario, held: Array, x: Array, k: Array, vc: Any) -> Array:
