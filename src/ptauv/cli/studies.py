@@ -57,7 +57,7 @@ def sweep_cmd(
             return
         check_dir(out, "sweep", overwrite=overwrite, resume=True)
         p = plan(sw)
-        say(f"sweep {sw.spec.name}: {sw.n_runs:,} runs in {len(sw.chunks()):,} chunks "
+        say(f"sweep {sw.spec.name}: {sw.n_runs:,} runs in {sw.n_chunks:,} chunks "
              f"({len(sw.cells)} grid cell(s)); {p['steps']:,.0f} RK4 steps; about "
              f"{human(p['chunk_memory'])} of memory per chunk and {human(p['disk'])} of "
              "results")

@@ -239,7 +239,7 @@ def plan(sweep: Sweep) -> dict[str, float]:
     per_run_log = log_bytes(cfg)
     per_run = 3 * per_run_log if sweep.spec.trajectories else 4096.0
     return {"runs": sweep.n_runs, "steps": float(sweep.n_runs) * cfg.n_steps,
-            "chunks": len(sweep.chunks()),
+            "chunks": sweep.n_chunks,
             "chunk_memory": sweep.batch_size * per_run,
             "disk": sweep.n_runs * 1500.0 + len(sweep.spec.trajectories) * per_run_log}
 

@@ -99,6 +99,12 @@ class Sweep:
                 for s in range(0, self.spec.runs, cs)]
 
     @property
+    def n_chunks(self) -> int:
+        """``len(self.chunks())`` without building the list (a refusal of 10⁷ chunks is
+        instant)."""
+        return len(self.cells) * -(-self.spec.runs // self.spec.chunk_size)
+
+    @property
     def batch_size(self) -> int:
         """Runs per compiled batch: chunks are padded to this (≤ runs, so a small sweep does
         not pay for a large chunk)."""

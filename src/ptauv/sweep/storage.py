@@ -99,7 +99,7 @@ def prepare_out(sweep: Sweep, out: Path, resume: bool, overwrite: bool = False,
     open_dir(out, "sweep", resume=True, lock=lock)
     doc = {"name": sweep.spec.name, "fingerprint": fp, "ptauv_version": _version(),
            "source": sweep.source, "n_cells": len(sweep.cells),
-           "runs_per_cell": sweep.spec.runs, "n_chunks": len(sweep.chunks()),
+           "runs_per_cell": sweep.spec.runs, "n_chunks": sweep.n_chunks,
            "spec": sweep.spec.model_dump(), "cells": [c.values for c in sweep.cells]}
     atomic_write(man, lambda p: p.write_text(json.dumps(doc, indent=2)))
 
