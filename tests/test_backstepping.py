@@ -17,6 +17,7 @@ GOLDEN = Path(__file__).parent / "data" / "golden"
 TAU_MAX = np.array([50.0, 100.0, 100.0, 50.0, 50.0])
 
 
+@pytest.mark.slow
 def test_case2_ic1_matches_independent_implementation():
     g = np.genfromtxt(GOLDEN / "case2_ic1.csv", delimiter=",", names=True)
     ds = simulate(Scenario(controller=PTBackstepping(), observer=PaperObserver()),
@@ -38,6 +39,7 @@ def test_case2_ic1_matches_independent_implementation():
     np.testing.assert_allclose(tau[t >= 3.0], gold[t >= 3.0], atol=0.02)
 
 
+@pytest.mark.slow
 def test_std_law_settles_inside_15s_below_theorem4_bound():
     ctrl = PTBackstepping(T_c1=15 / math.sqrt(2))
     assert ctrl.bound() == pytest.approx(15.0)
@@ -51,6 +53,7 @@ def test_std_law_settles_inside_15s_below_theorem4_bound():
     assert np.all(np.abs(ds.tau_sat.values) <= TAU_MAX * (1 + 1e-12))
 
 
+@pytest.mark.slow
 def test_larger_Tc1_not_faster():
     cfg = SimConfig(t_final=25.0, log_interval=0.01)
     st = {}
@@ -121,6 +124,7 @@ def test_bound_calculators_by_hand():
     assert PTBackstepping(T_c1=20 / math.sqrt(2)).bound() == pytest.approx(20.0)
 
 
+@pytest.mark.slow
 def test_paper_law_runs_and_reports_residual_error():
     ds = simulate(Scenario(controller=PTBackstepping(law="paper"), observer=PaperObserver()),
                   SimConfig(t_final=20.0, log_interval=0.01))

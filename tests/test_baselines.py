@@ -30,6 +30,7 @@ BASELINES = [ComputedTorquePID(), BoundaryLayerSMC(), NonsingularFastTerminalSMC
 
 @pytest.mark.parametrize("observer", [ptauv.PaperObserver(), ptauv.PTSMObserver()],
                          ids=["oracle", "ptsmo"])
+@pytest.mark.slow
 @pytest.mark.parametrize("ctrl", BASELINES, ids=lambda c: c.kind)
 def test_tracks_the_spiral_from_ic1_with_the_paper_faults(ctrl, observer):
     """Paper Case 1 conditions (faults, disturbance, saturation) with each observer."""
@@ -131,6 +132,7 @@ def _max_step(ctrl, dt):
     return np.max(np.abs(np.diff(tc, axis=0))[late])
 
 
+@pytest.mark.slow
 def test_super_twisting_command_is_continuous_and_boundary_layer_at_zero_width_is_not():
     st = _max_step(SuperTwistingSMC(), 2e-3) / _max_step(SuperTwistingSMC(), 1e-3)
     hard = BoundaryLayerSMC(phi=(1e-9,) * 5)
@@ -182,6 +184,7 @@ def test_bandwidth_scaling_is_a_time_scaling(ctrl):
         np.testing.assert_allclose(a_b[k], ab[k], rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_tuned_presets_settle_like_the_pt_sliding_mode_controller():
     """Each shipped baseline preset, in the fault-free IC1 tuning run, settles within ±10 % of
     the PT sliding-mode controller's settling time (the tuning procedure's criterion)."""

@@ -2,6 +2,7 @@
 two conditions through the whole pipeline (compare, summary, report)."""
 
 import numpy as np
+import pytest
 
 from ptauv.reproduce.bluerov2 import (
     CONTROLLERS,
@@ -35,6 +36,7 @@ def test_study_definition():
             assert type(load_scenario(c).scenario.vehicle).kind == "rigid6"
 
 
+@pytest.mark.slow
 def test_quick_study_writes_its_report(tmp_path):
     rows = run_bluerov2(tmp_path, t_final=6.0, progress=False, log=lambda s: None, workers=0,
                         quick=True)

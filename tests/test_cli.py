@@ -2,6 +2,7 @@
 
 import json
 
+import pytest
 from typer.testing import CliRunner
 
 from ptauv.cli import app
@@ -41,6 +42,7 @@ def test_scenarios_and_show():
     assert r.exit_code == 2 and "no scenario file or preset" in r.output
 
 
+@pytest.mark.slow
 def test_show_prints_valid_toml_that_runs(tmp_path):
     import tomllib
 
@@ -54,6 +56,7 @@ def test_show_prints_valid_toml_that_runs(tmp_path):
     assert r.exit_code == 0, r.output
 
 
+@pytest.mark.slow
 def test_run_end_to_end(tmp_path):
     out = tmp_path / "o"
     r = runner.invoke(app, ["run", "case1_ic1_tc15", "--out", str(out), "--t-final", "3"])
@@ -73,6 +76,7 @@ def test_run_rejects_bad_file(tmp_path):
     assert "simulation.dt" in r.output
 
 
+@pytest.mark.slow
 def test_reproduce_case1_short(tmp_path):
     out = tmp_path / "c1"
     r = runner.invoke(app, ["reproduce", "case1", "--out", str(out), "--t-final", "4",
@@ -101,6 +105,7 @@ def test_unknown_case():
     assert r.exit_code == 2
 
 
+@pytest.mark.slow
 def test_reproduce_case2_and_all_short(tmp_path):
     out = tmp_path / "all"
     r = runner.invoke(app, ["reproduce", "all", "--out", str(out), "--t-final", "3",
@@ -124,6 +129,7 @@ def test_reproduce_case2_and_all_short(tmp_path):
     assert "exactly as printed" in (out / "case2" / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_messages_say_what_was_written_and_what_ran(tmp_path):
     """--figures none does not claim figures; a run that never settles says so (not "None");
     a file that changes its base's blocks without a description of its own is labelled by the

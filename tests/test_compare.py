@@ -68,6 +68,7 @@ def small(tmp_path_factory):
     return cmp, tmp, table
 
 
+@pytest.mark.slow
 def test_every_row_and_output(small):
     cmp, tmp, table = small
     out = tmp / "out"
@@ -111,6 +112,7 @@ def _assert_row_equals(row, m):
                                rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_rows_equal_single_runs(small, tmp_path):
     """A nominal row equals `ptauv run` of the scenario file compare wrote for it; a Monte
     Carlo row equals the run of its expanded scenario."""
@@ -128,6 +130,7 @@ def test_rows_equal_single_runs(small, tmp_path):
     assert list(spec.controller.kp) == [4.0] * 5 and spec.observer.kind == "levant"
 
 
+@pytest.mark.slow
 def test_resume_and_refusals(small, tmp_path):
     cmp, tmp, table = small
     again = run_compare(cmp, tmp / "out", workers=0, progress=False, resume=True,
@@ -183,6 +186,7 @@ def test_example_compare_file_is_valid():
     assert cmp.pair("mismatch", cmp.controllers[0]).scenario.controller_model is not None
 
 
+@pytest.mark.slow
 def test_dask_localcluster_equals_inprocess(small, tmp_path):
     """Several scenarios on one Dask client (a scattered dict payload once collided across
     scenarios and hung the third)."""

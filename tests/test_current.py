@@ -39,6 +39,7 @@ def test_constant_current_drifts_the_uncontrolled_vehicle():
     np.testing.assert_array_equal(ds["current"].values[-1], vc)  # constant
 
 
+@pytest.mark.slow
 def test_still_water_current_matches_no_current():
     """V_c = 0 gives today's trajectories to rounding. Not bit for bit: the extra (zero) terms
     change XLA's fusion and floating-point contraction (measured 4e-18 m in η after 5 s); a
@@ -113,6 +114,7 @@ def test_refusals_and_round_trip():
     assert back.scenario.controller.kind == "none" and back.scenario.controller.bound() is None
 
 
+@pytest.mark.slow
 def test_tracking_in_a_current_with_an_implementable_observer():
     """PT sliding mode with the Levant observer in a 0.3 m/s cross current: the current's effect
     on the controller's model is part of the lumped disturbance, and the run still settles."""

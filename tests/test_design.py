@@ -97,6 +97,7 @@ def test_controller_interface_is_explicit():
     assert ptauv.PTBackstepping().bound() == pytest.approx(15.0)
 
 
+@pytest.mark.slow
 def test_results_carry_cf_metadata():
     ds = ptauv.simulate(ptauv.Scenario(), ptauv.SimConfig(t_final=0.1))
     assert ds.attrs["Conventions"].startswith("CF-")
@@ -123,6 +124,7 @@ def _python(code: str) -> str:
     return r.stdout.strip()
 
 
+@pytest.mark.slow
 def test_import_changes_no_cache_or_backend_settings():
     out = _python("""
         import jax
@@ -149,6 +151,7 @@ def test_core_does_not_import_the_shell():
     assert out == "none"
 
 
+@pytest.mark.slow
 def test_no_import_cycles():
     """Every module imports on its own in a fresh interpreter (a cycle fails one of them)."""
     import pkgutil
@@ -167,6 +170,7 @@ def test_frozen_blocks():
         c.T_s = 3.0  # type: ignore[misc]
 
 
+@pytest.mark.slow
 def test_pin_to_one_core_in_a_subprocess():
     out = _python("""
         import os
@@ -186,6 +190,7 @@ def test_pin_to_one_core_in_a_subprocess():
     assert off == "None True"
 
 
+@pytest.mark.slow
 def test_fast_compile_flags_only_before_xla_starts():
     """The CLI's compiler flag goes into XLA_FLAGS before XLA starts, keeps a user's own setting
     of it, is off with PTAUV_XLA_DEFAULTS=1, and is refused once XLA has started."""

@@ -68,6 +68,7 @@ def _levant_case1(**kw):
     return ptauv.Scenario(observer=LevantObserver(), **kw)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["smc_levant_50hz", "backstepping_ptsmo_thrusters_current_delay"])
 def test_plain_python_loop_reproduces_the_sampled_simulator(case):
     if case == "smc_levant_50hz":
@@ -91,6 +92,7 @@ def test_plain_python_loop_reproduces_the_sampled_simulator(case):
         assert np.any(taus[1] != 0.0)
 
 
+@pytest.mark.slow
 def test_with_sensors_the_simulator_calls_step_on_the_held_measurement():
     """Replay: the logged measurement at each sample, fed to step(), gives the logged command."""
     spec = parse_scenario({"base": "case1_ic1_tc15_levant", "sensors": {"seed": 3},
@@ -109,6 +111,7 @@ def test_with_sensors_the_simulator_calls_step_on_the_held_measurement():
         np.testing.assert_allclose(command.F_r, ds.F_r.values[i], rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_shipped_example_reproduces_the_simulator():
     out = subprocess.run([sys.executable, str(ROOT / "examples" / "discrete_loop.py")],
                          capture_output=True, text=True, check=True, timeout=600).stdout
@@ -135,6 +138,7 @@ def test_internal_states_integrate_with_held_inputs():
                                atol=1e-15)
 
 
+@pytest.mark.slow
 def test_one_sample_delay_shifts_a_static_law_by_one_sample():
     scn = ptauv.Scenario(controller=ComputedTorquePD(), observer=NoObserver())
     cfg = ptauv.SimConfig(t_final=2.0, log_interval=0.02, control_period=0.02)
@@ -179,6 +183,7 @@ def test_default_substeps_keep_the_internal_step_at_most_1ms():
         DiscreteController(substeps=0)
 
 
+@pytest.mark.slow
 def test_sampled_batch_equals_single_runs():
     spec = parse_scenario({"base": "case1_ic1_tc15_levant", "sensors": {"seed": 5},
                            "simulation": {"t_final": 2.0, "control_period": 0.02,

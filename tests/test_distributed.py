@@ -59,6 +59,7 @@ def scheduler():
     proc.wait(10)
 
 
+@pytest.mark.slow
 def test_a_mismatching_worker_is_refused_and_a_ptauv_worker_matches(tmp_path, scheduler):
     sw = tmp_path / "sw.toml"
     sw.write_text(textwrap.dedent("""\

@@ -31,6 +31,7 @@ def _python(code: str) -> str:
     return r.stdout.strip()
 
 
+@pytest.mark.slow
 def test_an_in_tree_controller_is_one_file(tmp_path):
     """The same file dropped into the controllers folder (here: a folder added to that
     package's path, as a file in src/ptauv/control/controllers/ would be) is found by the
@@ -80,6 +81,7 @@ def _tuning_files(tmp_path: Path) -> Path:
     return f
 
 
+@pytest.mark.slow
 def test_a_plugin_controller_is_tunable_and_nothing_global_changes(tmp_path):
     import matplotlib
 
@@ -115,6 +117,7 @@ def test_register_refuses_what_is_not_a_block_and_registers_nothing():
     assert registry.names("controller") == before
 
 
+@pytest.mark.slow
 def test_a_sensor_channel_and_an_aux_system_are_one_class_each():
     """A compass channel (ψ, disabled by default: the attitude channel measures ψ already) and
     an auxiliary system are registered like any block; files see the channel's keys, and two

@@ -65,6 +65,7 @@ def _fd(prob, P, eps):
     return fd
 
 
+@pytest.mark.slow
 def test_gradients_agree_with_finite_differences_where_the_loop_is_smooth():
     """PT sliding mode with the (smooth) nonlinear disturbance observer, 3 s with the paper's
     faults: reverse mode through the simulator (jax.checkpoint per step) ≡ central differences
@@ -90,6 +91,7 @@ def test_gradients_agree_with_finite_differences_where_the_loop_is_smooth():
     assert ad == pytest.approx(fd_c1, rel=1e-5), (ad, fd_c1)
 
 
+@pytest.mark.slow
 def test_the_levant_observer_makes_the_objective_non_smooth():
     """Where they do not agree: the Levant differentiator's sign(e0) term switches inside the
     horizon, so the smoothed objective is piecewise smooth at the step's resolution and central
@@ -124,6 +126,7 @@ def _toy_files(tmp_path, budget=160):
     return f
 
 
+@pytest.mark.slow
 def test_falsify_finds_the_known_worst_case_and_writes_a_runnable_scenario(tmp_path):
     """The still vehicle: e(t) = η(0) − η_d(t), convex in η(0), so the worst ρ over the box is at
     a vertex: max_i max_t max(|low_i − η_d,i|, |high_i − η_d,i|)/tol_i − 1, computed here from

@@ -82,6 +82,7 @@ def _written(path: tuple) -> str:
     return ".".join(str(p) for p in path if not isinstance(p, int))
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.sampled_from(CANDIDATES))
 def test_one_invalid_value_in_a_scenario_is_refused_naming_it(case):
@@ -173,6 +174,7 @@ def test_one_invalid_value_in_a_sweep_is_refused_naming_it(case):
     assert fragment in str(info.value), (path, value, str(info.value))
 
 
+@pytest.mark.slow
 def test_every_candidate_is_refused_exhaustively():
     """The same property over every candidate (the random test above samples them)."""
     for case in CANDIDATES:

@@ -37,6 +37,7 @@ def _cli(*args: str) -> str:
         """
 
 
+@pytest.mark.slow
 def test_import_ptauv_is_light_and_float64_follows():
     assert "jax" not in _modules_after("import ptauv")
     out = subprocess.run([sys.executable, "-c", "import ptauv, jax, jax.numpy as jnp; "

@@ -34,6 +34,7 @@ def test_apply_scales_each_coefficient():
         ModelMismatch(added_mass=(-100.0,) * 5)
 
 
+@pytest.mark.slow
 def test_off_by_default_and_exact_at_zero_percent():
     spec = load_scenario("case1_ic1_tc15_ptsmo")
     assert spec.scenario.controller_model is None and "controller_model" not in spec.to_dict()

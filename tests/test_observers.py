@@ -27,12 +27,14 @@ def _obs_error(ds, t0):
     return np.abs(ds.F_r.values - ds.f_l.values)[t >= t0 - 1e-12].max(axis=0)
 
 
+@pytest.mark.slow
 def test_paper_oracle_exact_after_Tc0():
     ds = simulate(Scenario(observer=PaperObserver(), **PAPER_CASE),
                   SimConfig(t_final=6.0, log_interval=0.01))
     assert np.all(_obs_error(ds, 2.0) < 1e-6)
 
 
+@pytest.mark.slow
 def test_paper_oracle_converges_within_Tc0_from_wrong_start():
     """Theorem 1: from ζ̂(0) ≠ ζ_a(0) the error F_r − f_l = −ζ̃ vanishes before T_c0."""
     obs = PaperObserver(zeta_hat0=(5.0, -5.0, 3.0, 1.0, -1.0), T_c0=2.0)
@@ -42,6 +44,7 @@ def test_paper_oracle_converges_within_Tc0_from_wrong_start():
     assert np.all(_obs_error(ds, 2.0) < 1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("obs", [LevantObserver(), PTSMObserver()], ids=["levant", "ptsmo"])
 def test_implementable_observers_within_half_newton(obs):
     ds = simulate(Scenario(observer=obs, **PAPER_CASE), SimConfig(t_final=15.0, log_interval=0.01))
@@ -50,6 +53,7 @@ def test_implementable_observers_within_half_newton(obs):
     assert not type(obs).oracle
 
 
+@pytest.mark.slow
 def test_ndo_exponential_rate_on_constant_disturbance():
     k1 = 3.0
     f = np.array([3.0, -2.0, 1.0, 0.5, -0.5])

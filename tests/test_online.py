@@ -65,6 +65,7 @@ def _both(scns, cfg, tol=DEFAULT_TOL):
     return res, _online(res, cfg, scns, tol), _offline(res, cfg, scns, tol)
 
 
+@pytest.mark.slow
 def test_case1_saturated_and_pitch_failure():
     """IC2 saturates the inputs; the third run starts at 69° and stops at the 60° pitch limit
     (its later samples are NaN)."""
@@ -83,6 +84,7 @@ def test_case1_saturated_and_pitch_failure():
     assert on[0]["saturation_fraction"][0] > 0  # the comparison covers saturation
 
 
+@pytest.mark.slow
 def test_pd_without_bound_and_a_nonfinite_run():
     good = Scenario(controller=ComputedTorquePD(), observer=NoObserver())
     bad = Scenario(controller=ComputedTorquePD(), observer=NoObserver(),
@@ -98,6 +100,7 @@ def test_pd_without_bound_and_a_nonfinite_run():
     assert on[1]["settling_time_overall_s"] is None and on[1]["final_abs_error"] == [None] * 5
 
 
+@pytest.mark.slow
 def test_metrics_only_run_equals_logged_run_and_single_equals_batch():
     spec = load_scenario("case1_ic1_tc20")
     cfg = spec.config.__class__(dt=1e-3, t_final=3.0, log_interval=0.05)

@@ -44,6 +44,7 @@ def test_show_and_run_refuse_a_files_plugins_without_consent(tmp_path):
     assert not (tmp_path / "RAN").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", [["--allow-plugins"], ["--plugin", "evil.py"]])
 def test_consent_on_the_command_line_loads_it(tmp_path, how, monkeypatch):
     monkeypatch.chdir(tmp_path)

@@ -77,6 +77,7 @@ def test_taken_name_is_refused():
             pass
 
 
+@pytest.mark.slow
 def test_plugin_controller_through_a_scenario_file(tmp_path):
     from ptauv.runner import run_spec
 
@@ -111,6 +112,7 @@ def test_plugin_controller_through_the_cli(tmp_path):
     assert (out / "metrics.json").is_file()
 
 
+@pytest.mark.slow
 def test_plugin_controller_through_a_sweep_grid_on_two_workers(tmp_path):
     from ptauv.sweep import load_sweep, run_sweep
 

@@ -72,6 +72,7 @@ def record(name: str):
     return ptauv.simulate(spec.scenario, spec.config), spec
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", preset_names())
 def test_preset_trajectories_are_unchanged(name):
     case = name.split("_")[0]
@@ -91,6 +92,7 @@ def test_preset_trajectories_are_unchanged(name):
     np.testing.assert_array_equal(new, old)
 
 
+@pytest.mark.slow
 def test_example_sweep_samples_are_unchanged():
     sw = load_sweep(ROOT.parent / "examples" / "sweep_case1_1000.toml")
     for s in (0, 1, 7):

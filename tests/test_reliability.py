@@ -48,6 +48,7 @@ half_width = [0.1, 0.1, 0.0, 0.0, 0.0]
 
 
 # 1 ------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_sweep_never_adopts_another_sweeps_chunks(tmp_path):
     a = _write(tmp_path / "a.toml", SWEEP.format(seed=7))
     b = _write(tmp_path / "b.toml", SWEEP.format(seed=8))
@@ -91,6 +92,7 @@ def test_output_path_errors_come_before_any_compute(tmp_path):
 
 
 # 3 ------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_controller_without_bound_writes_complete_outputs(tmp_path):
     p = _write(tmp_path / "pd.toml", """
         base = "case1_ic1_tc15"
@@ -110,6 +112,7 @@ def test_controller_without_bound_writes_complete_outputs(tmp_path):
 
 
 # 4 ------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_only_on_a_diverged_run_and_the_rerun_command(tmp_path):
     # every draw starts inside the 14° pitch limit; the highest overshoot it (pitch rate 1 rad/s)
     _write(tmp_path / "base.toml", 'base = "case1_ic1_tc15"\n[simulation]\n'
@@ -180,6 +183,7 @@ def test_unreadable_content(tmp_path):
 
 
 # 7 ------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_no_silent_overwrite(tmp_path):
     out = tmp_path / "o"
     assert invoke("run", "case1_ic1_tc15", "--out", out, "--t-final", "1").exit_code == 0
@@ -214,6 +218,7 @@ def test_smaller_refusals(tmp_path, body, fragments):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_huge_jobs_are_refused_with_the_numbers(tmp_path):
     p = _write(tmp_path / "s.toml", 'base = "case1_ic1_tc15"\n[simulation]\nt_final = 100000.0\n'
                                     "log_interval = 0.001\n")
@@ -253,6 +258,7 @@ def test_bad_scheduler_address(tmp_path, monkeypatch):
     assert time.perf_counter() - t0 < 30
 
 
+@pytest.mark.slow
 def test_corrupted_chunk_is_recomputed_on_resume(tmp_path):
     p = _write(tmp_path / "s.toml", SWEEP.format(seed=3))
     out = tmp_path / "o"
@@ -297,6 +303,7 @@ def test_internal_error_exits_3_with_the_traceback_saved(tmp_path, monkeypatch):
     assert isinstance(r.exception, RuntimeError)
 
 
+@pytest.mark.slow
 def test_provenance_is_written_last_everywhere(tmp_path):
     out = tmp_path / "o"
     assert invoke("run", "case1_ic1_tc15", "--out", out, "--t-final", "1").exit_code == 0
@@ -316,6 +323,7 @@ def test_provenance_is_written_last_everywhere(tmp_path):
     assert prov["sweep_fingerprint"]
 
 
+@pytest.mark.slow
 def test_resume_with_another_version_is_refused(tmp_path, monkeypatch):
     import ptauv
     import ptauv.sweep.sampling as sampling

@@ -25,6 +25,7 @@ def invoke(*args):
 
 
 # 2 ------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_messages_print_bracketed_user_text_as_written(tmp_path):
     r = invoke("show", tmp_path / "no[/x]such.toml")
     assert r.exit_code == 2 and "no[/x]such.toml" in r.output and "Traceback" not in r.output
@@ -115,6 +116,7 @@ def test_layouts_refuse_what_the_loop_cannot_use_on_every_path(tmp_path):
 SWEEP = 'base = "case1_ic1_tc15"\nruns = 2\nt_final = 0.2\nchunk_size = 2\n'
 
 
+@pytest.mark.slow
 def test_a_sweep_never_resumes_into_another_commands_outputs(tmp_path):
     out = tmp_path / "o"
     r = invoke("run", "case1_ic1_tc15", "--out", out, "--t-final", "0.2", "--figures", "none")
@@ -165,6 +167,7 @@ def test_one_process_at_a_time_on_an_out_directory(tmp_path):
 
 
 # 7 ------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_a_short_runs_figures_are_not_stretched_by_a_bound_beyond_them(tmp_path):
     from PIL import Image
 

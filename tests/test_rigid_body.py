@@ -51,6 +51,7 @@ def _random_body(rng: np.random.Generator) -> RigidBody6:
 # ---------------------------------------------------------------------------------------------
 # against PythonVehicleSimulator (an independent implementation of the same equations)
 # ---------------------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(5))
 def test_kinetics_and_kinematics_match_fossens_pvs(seed):
     rng = np.random.default_rng(seed)
@@ -85,6 +86,7 @@ def test_kinetics_and_kinematics_match_fossens_pvs(seed):
         np.testing.assert_allclose(np.asarray(skew(jnp.asarray(a))), gnc.Smtrx(a), atol=0)
 
 
+@pytest.mark.slow
 def test_J_dot_is_the_time_derivative_of_J_along_the_motion():
     rng = np.random.default_rng(7)
     for _ in range(10):
@@ -149,6 +151,7 @@ ETA0 = [0.0, 0.0, 1.0, 0.3, -0.2, 0.5]
 NU0 = [0.4, -0.3, 0.2, 1.5, -1.0, 1.2]
 
 
+@pytest.mark.slow
 def test_kirchhoff_invariants_and_energy_drift_fall_as_dt4_on_the_bluerov2():
     """D = 0, g = 0, τ = 0: ‖a‖², a·b and ½νᵀMν are conserved by the exact flow; the RK4
     drift over 10 s falls at least 16-fold when dt is halved."""
@@ -182,6 +185,7 @@ def test_a_wrong_C_breaks_the_kirchhoff_invariants_but_not_the_energy():
     assert rel[0] > 1e-2 or rel[1] > 1e-2  # the Kirchhoff invariants are not
 
 
+@pytest.mark.slow
 def test_total_energy_with_restoring_forces_drifts_as_dt4():
     """D = 0, τ = 0, W ≠ B, r_g ≠ r_b (the BlueROV2's): ½νᵀMν + U(η) is conserved."""
     body = _free(ROV, keep_gravity=True)
@@ -216,6 +220,7 @@ def test_bluerov2_is_slightly_heavy_in_fresh_water_and_buoyant_in_sea_water():
     assert float(sea.weight() - sea.buoyancy()) == pytest.approx(-2.3078, abs=1e-4)
 
 
+@pytest.mark.slow
 def test_heave_speed_tends_to_the_damping_balance_root():
     """τ = 0 from rest: w → the positive root of Z_w w + Z_|w|w w² = W − B (it sinks)."""
     W, B = float(ROV.weight()), float(ROV.buoyancy())
@@ -227,6 +232,7 @@ def test_heave_speed_tends_to_the_damping_balance_root():
     np.testing.assert_allclose(np.asarray(nu)[[0, 1, 3, 4, 5]], 0.0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_roll_period_equals_the_metacentric_formula_and_energy_decreases():
     """W = B, a small roll offset: T = 2π / √(BG·W / (I_x + A_p)); the total energy decreases
     (quadratic roll damping only: not an exponential decay)."""
@@ -282,6 +288,7 @@ def _as_rigid6(p: VehicleParams, I_x: float = 1.7, A_p: float = 0.3) -> RigidBod
         quadratic_damping=(-p.X_uu, -p.Y_vv, -p.Z_ww, 2.0, -p.M_qq, -p.N_rr))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("heavy", [False, True])
 def test_deleting_roll_gives_the_paper_5dof_model(heavy):
     p = VehicleParams(B=VehicleParams().W - (3.0 if heavy else 0.0))

@@ -1,6 +1,7 @@
 """``ptauv reproduce robustness`` on a short horizon (one observer, fewer levels)."""
 
 import numpy as np
+import pytest
 
 from ptauv.reproduce.robustness import compare_spec, conditions, run_robustness
 
@@ -18,6 +19,7 @@ def test_study_definition():
     assert obs == {"levant", "ptsmo", "ndo"}
 
 
+@pytest.mark.slow
 def test_quick_study_writes_its_report(tmp_path):
     rows = run_robustness(tmp_path, t_final=2.0, progress=False, log=lambda s: None, workers=0,
                           quick=True)

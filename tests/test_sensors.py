@@ -20,6 +20,7 @@ def _still(sensors, t_final=20.0):
     return spec, simulate(spec.scenario, spec.config)
 
 
+@pytest.mark.slow
 def test_measurements_have_the_specified_statistics_and_rates():
     """On a vehicle at rest, measurement − truth is bias + noise; its mean and standard
     deviation match within sampling error and each channel updates at its rate."""
@@ -45,6 +46,7 @@ def test_measurements_have_the_specified_statistics_and_rates():
         assert abs(samples.std(ddof=1) / sig[j] - 1) < 4 / np.sqrt(2 * n), j
 
 
+@pytest.mark.slow
 def test_same_key_same_noise_other_key_other_noise():
     _, a = _still({"seed": 1}, t_final=2.0)
     _, b = _still({"seed": 1}, t_final=2.0)
@@ -53,6 +55,7 @@ def test_same_key_same_noise_other_key_other_noise():
     assert np.max(np.abs(a["eta_meas"].values - c["eta_meas"].values)) > 1e-3
 
 
+@pytest.mark.slow
 def test_controller_sees_measurements_metrics_use_the_truth():
     """The logged error is the true one; the settling tolerance becomes max(tol, 3σ)."""
     spec = parse_scenario({"base": "case1_ic1_tc15_levant", "sensors": {},
@@ -68,6 +71,7 @@ def test_controller_sees_measurements_metrics_use_the_truth():
                                [0.9, 0.9, 0.06, 3 * np.radians(0.2), 3 * np.radians(0.2)])
 
 
+@pytest.mark.slow
 def test_no_sensors_no_measurement_logs_and_invalid_tables():
     spec = parse_scenario({"base": "case1_ic1_tc15_levant", "simulation": {"t_final": 0.1}})
     assert "eta_meas" not in simulate(spec.scenario, spec.config)

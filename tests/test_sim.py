@@ -64,6 +64,7 @@ def test_disturbance_paper_default():
     np.testing.assert_allclose(d, expect, rtol=1e-14, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_rk4_fourth_order_convergence():
     """Smooth closed loop (no quadratic damping, no saturation): error ratio ≈ 16 per halving."""
     veh = VehicleParams(X_uu=0.0, Y_vv=0.0, Z_ww=0.0, M_qq=0.0, N_rr=0.0)
@@ -127,6 +128,7 @@ def _batch_scenarios(n=6):
     return out
 
 
+@pytest.mark.slow
 def test_batch_equals_single_runs():
     cfg = SimConfig(t_final=5.0, log_interval=0.05)
     scns = _batch_scenarios()
@@ -140,6 +142,7 @@ def test_batch_equals_single_runs():
     assert batch.eta.dtype == np.float64
 
 
+@pytest.mark.slow
 def test_jit_equals_eager():
     from ptauv.sim.engine import simulate_pure
 
@@ -198,6 +201,7 @@ def test_batch_rejects_mixed_structures():
         simulate_batch([Scenario(), Scenario(reference=Circle())], SimConfig(t_final=0.1))
 
 
+@pytest.mark.slow
 def test_sampled_controller_holds_command():
     cfg = SimConfig(t_final=2.0, log_interval=0.001, control_period=0.02)
     ds = simulate(Scenario(**PD), cfg)
@@ -227,6 +231,7 @@ def test_netcdf_and_csv_round_trip(tmp_path):
     assert "run" not in pd.read_csv(single).columns
 
 
+@pytest.mark.slow
 def test_shared_leaves_batch_equals_per_run_batch():
     """run_batch(share=True) passes the leaves all runs hold in common once; it computes the
     same runs (to rounding on this smooth PD loop) and detects exactly the varying leaves."""

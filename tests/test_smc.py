@@ -32,6 +32,7 @@ def _golden(name):
     return data
 
 
+@pytest.mark.slow
 def test_case1_ic1_matches_independent_implementation():
     g = _golden("case1_ic1.csv")
     scn = Scenario(controller=PTSlidingMode(aux="paper"), observer=PaperObserver())
@@ -57,6 +58,7 @@ def paper_runs():
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ic", ["ic1", "ic2"])
 def test_every_dof_settles_inside_Tc_and_applied_within_limits(paper_runs, ic):
     ds = paper_runs[ic, 15.0]
@@ -86,6 +88,7 @@ def test_paper_auxiliary_system_stays_at_zero():
     np.testing.assert_allclose(a.eta_e.values, n.eta_e.values, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_antiwindup_aux_acts_under_saturation_and_decays():
     cfg = SimConfig(t_final=20.0, log_interval=0.01)
     ds = simulate(Scenario(controller=PTSlidingMode(aux="antiwindup"), observer=PaperObserver(),
@@ -97,6 +100,7 @@ def test_antiwindup_aux_acts_under_saturation_and_decays():
     assert np.all(st < 15.0)
 
 
+@pytest.mark.slow
 def test_theorem2_on_the_surface_error_reaches_zero_within_Tf():
     """Start on S = 0 with no disturbance or fault and no saturation: η_e → 0 before T_f."""
     ctrl = PTSlidingMode(T_f=5.0, T_s=10.0)

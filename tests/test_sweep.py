@@ -57,6 +57,7 @@ METRIC_COLS = (["settling_overall_s"] + [f"settling_{d}_s" for d in DOFS]
                                        "final_err") for d in DOFS])
 
 
+@pytest.mark.slow
 def test_table_shape_ids_and_float64(small_inprocess):
     sw, tmp, table = small_inprocess
     assert len(table) == 12 and table["run_id"].is_unique
@@ -74,6 +75,7 @@ def test_table_shape_ids_and_float64(small_inprocess):
     assert (tmp / "out" / "figures" / "settling_ratio_hist.png").is_file()
 
 
+@pytest.mark.slow
 def test_sweep_rows_equal_single_runs(small_inprocess):
     sw, _, table = small_inprocess
     for rid in ["c00-s000000", "c00-s000005", "c01-s000003"]:
@@ -114,6 +116,7 @@ def test_same_seed_same_samples_different_seed_different():
     assert a.scenario_dict(1, 3) == d.scenario_dict(1, 3)
 
 
+@pytest.mark.slow
 def test_same_seed_identical_table(small_inprocess, tmp_path):
     sw, tmp, table = small_inprocess
     again = run_sweep(load_sweep(_sweep_file(tmp_path)), tmp_path / "o", workers=0,
@@ -121,6 +124,7 @@ def test_same_seed_identical_table(small_inprocess, tmp_path):
     pd.testing.assert_frame_equal(table, again)
 
 
+@pytest.mark.slow
 def test_resume_after_interruption(small_inprocess, tmp_path):
     _, _, full = small_inprocess
     sw = load_sweep(_sweep_file(tmp_path))
@@ -149,6 +153,7 @@ def test_changed_sweep_refuses_old_directory(small_inprocess, tmp_path):
                   log=lambda s: None)
 
 
+@pytest.mark.slow
 def test_diverging_run_is_marked_and_sweep_continues(tmp_path):
     # a base that starts pitching up at 1 rad/s with a 14° pitch limit: every sample starts
     # inside the limit; those starting highest overshoot it in the first 0.2 s, the rest run
@@ -186,6 +191,7 @@ def test_diverging_run_is_marked_and_sweep_continues(tmp_path):
     assert f"[{lo:.3f}, {hi:.3f}]" in summary
 
 
+@pytest.mark.slow
 def test_dask_localcluster_equals_inprocess(small_inprocess, tmp_path):
     _, _, table = small_inprocess
     sw = load_sweep(_sweep_file(tmp_path))
@@ -195,6 +201,7 @@ def test_dask_localcluster_equals_inprocess(small_inprocess, tmp_path):
     assert man["n_chunks"] == 4
 
 
+@pytest.mark.slow
 def test_scheduler_address_path(small_inprocess, tmp_path):
     from dask.distributed import LocalCluster
 
@@ -238,6 +245,7 @@ def test_example_sweep_file_is_valid():
     assert np.all(near <= 0.3 + 1e-12)
 
 
+@pytest.mark.slow
 def test_killed_process_then_resume(small_inprocess, tmp_path):
     """Kill -9 a sweep process after its first chunk is on disk; --resume completes it."""
     import os
@@ -286,6 +294,7 @@ def test_plan_memory_counts_trajectories_only_where_logged(tmp_path):
     assert plan(without)["chunk_memory"] == without.batch_size * 4096.0
 
 
+@pytest.mark.slow
 def test_sampled_model_errors_reach_the_run_and_match_its_rerun(tmp_path):
     """[sample.controller_model] draws the % errors per run (drawn after the other tables, so
     adding it leaves the other draws unchanged); the row equals the re-run of its scenario."""

@@ -30,6 +30,7 @@ def _identity(**kw):
                                       **kw)
 
 
+@pytest.mark.slow
 def test_identity_layout_reproduces_the_per_dof_actuator():
     """B = I with limits ±τ_max: f = sat(τ_c), so the run equals the one without thrusters;
     per-thruster loss k and bias −τ_a equal the paper's per-DOF fault model."""
@@ -44,6 +45,7 @@ def test_identity_layout_reproduces_the_per_dof_actuator():
                                atol=1e-8)
 
 
+@pytest.mark.slow
 def test_logs_are_consistent_with_the_layout():
     lay = load_layout("auv8")
     th = ThrusterSystem.from_layout(lay)
@@ -61,6 +63,7 @@ def test_logs_are_consistent_with_the_layout():
     assert float(np.abs(ds["eta_e"].isel(time=-1)).max()) < 0.05
 
 
+@pytest.mark.slow
 def test_dead_thruster_unaware_then_aware():
     """A lateral bow thruster dies at 1 s: it delivers nothing from then on; the unaware
     allocator keeps commanding it, the fault-aware one stops after the detection delay."""
@@ -101,6 +104,7 @@ def test_stuck_thruster_delivers_its_value():
     np.testing.assert_allclose(ds["f_cmd"].sel(time=slice(0.71, None)).isel(thruster=6), 20.0)
 
 
+@pytest.mark.slow
 def test_first_order_dynamics_and_rate_limit():
     """f_actual follows f_cmd through (f_cmd − f)/T limited to ±rate: never faster."""
     T, rate = 0.05, 400.0
@@ -161,6 +165,7 @@ def test_thrusters_table_round_trips(tmp_path):
     assert a.names == b.names and b.fault_aware and b.detection_delay == 0.3
 
 
+@pytest.mark.slow
 def test_sweep_with_thrusters(tmp_path):
     """A sweep over a thruster scenario runs (initial states sampled); per-DOF fault draws are
     refused at load with a message, not at run time."""

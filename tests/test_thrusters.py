@@ -120,6 +120,7 @@ def _reference(B, tau, lo, hi, q, w):
     return y, f.value, p1.status == "optimal" and p2.status == "optimal"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n_thr", [6, 8, 10])
 def test_allocation_matches_a_reference_qp_solver(n_thr):
     """Thousands of random τ_c on random, faulted (dead and stuck thrusters) layouts, feasible
@@ -181,6 +182,7 @@ def test_attainable_command_is_met_exactly_with_least_weighted_thrust():
     assert err(f) < err(pinv)  # better than a clipped pseudo-inverse
 
 
+@pytest.mark.slow
 def test_fixed_cost_and_early_stop_agree():
     """The scan (fixed cost) and the while loop (stops at convergence) give the same thrusts,
     vmapped, and one call under jit equals the vmapped lane."""

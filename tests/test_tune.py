@@ -36,6 +36,7 @@ def _files(tmp_path):
     return f
 
 
+@pytest.mark.slow
 def test_tune_lowers_the_held_out_cost_and_keeps_the_bound(tmp_path):
     f = _files(tmp_path)
     out = tmp_path / "out"
@@ -115,6 +116,7 @@ def test_invalid_files_name_the_field(change, message):
         tune_from_dict(raw, "bad.toml")
 
 
+@pytest.mark.slow
 def test_backstepping_tuning_keeps_the_gains_admissible_and_the_bound(tmp_path):
     """PT backstepping (Case 2, the paper's oracle observer: observer gains are not tunable):
     c1, c2, T1, p1 tuned from the paper's (c2 = 1); gains stay admissible, √2·T_c1 unchanged."""

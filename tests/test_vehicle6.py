@@ -111,6 +111,7 @@ def test_a_5dof_matrix_layout_is_refused_on_the_6dof_vehicle():
 # ---------------------------------------------------------------------------------------------
 # runs
 # ---------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_the_bluerov2_preset_tracks_and_its_results_are_named_by_its_dofs():
     spec = parse_scenario(_rov(simulation={"t_final": 6.0}))
     ds = simulate(spec.scenario, spec.config)
@@ -126,6 +127,7 @@ def test_the_bluerov2_preset_tracks_and_its_results_are_named_by_its_dofs():
     assert f.max() <= 51.44 + 1e-6 and f.min() >= -39.91 - 1e-6
 
 
+@pytest.mark.slow
 def test_batch_equals_single_runs_on_six_dofs():
     specs = [parse_scenario(_plain(simulation={"t_final": 1.0},
                                    initial={"eta0": e, "nu0": [0.0] * 6}))
@@ -137,6 +139,7 @@ def test_batch_equals_single_runs_on_six_dofs():
                                    atol=1e-12)
 
 
+@pytest.mark.slow
 def test_sensors_sampling_delay_current_and_model_error_on_six_dofs():
     spec = parse_scenario(_plain(
         simulation={"t_final": 1.0, "control_period": 0.02, "control_delay": True},
@@ -151,6 +154,7 @@ def test_sensors_sampling_delay_current_and_model_error_on_six_dofs():
     assert np.all(np.isfinite(ds["nu_r"].values))
 
 
+@pytest.mark.slow
 def test_the_discrete_step_api_on_a_six_dof_model():
     scn = parse_scenario(_plain()).scenario
     dc = DiscreteController.create(scn.controller, registry.create("observer", "levant"),
@@ -164,6 +168,7 @@ def test_the_discrete_step_api_on_a_six_dof_model():
                                   scn.vehicle, (50.0,) * 5, 0.02)
 
 
+@pytest.mark.slow
 def test_a_sweep_of_the_bluerov2_has_per_dof_columns_for_roll(tmp_path):
     from ptauv.sweep import run_sweep
 
@@ -221,6 +226,7 @@ def test_a_python_scenario_on_a_six_dof_vehicle():
         Scenario.on_vehicle(RigidBody6(), eta0=(0.0,) * 6)
 
 
+@pytest.mark.slow
 def test_falsify_searches_a_six_dof_vehicle(tmp_path):
     from ptauv import toml_io
     from ptauv.falsify import falsify_from_dict, run_falsify
