@@ -71,3 +71,29 @@ def test_default_aux_table_matches_the_registry():
     for kind in shipped:
         assert DEFAULT_AUX[kind] == registry.create("controller", kind).aux, kind
     assert summary("no_such_preset") is None
+
+
+def test_the_lazy_dask_probe_gives_xarray_the_same_answers():
+    """ptauv.dask_probe (installed by the ptauv command): xarray builds a Dataset from NumPy
+    arrays without importing dask.array, and once dask.array is imported it still recognises
+    (and keeps lazy) Dask arrays, as without the probe."""
+    code = textwrap.dedent("""
+        import sys
+        import numpy as np
+        import xarray as xr
+        from ptauv.dask_probe import install
+        assert install() and not install()  # once; then xarray's cache holds it
+        ds = xr.Dataset({"a": (("t",), np.arange(3.0))})
+        assert "dask.array" not in sys.modules
+        from xarray.namedarray.pycompat import array_type
+        import dask.array as da
+        x = da.zeros(4, chunks=2)
+        assert isinstance(x, array_type("dask")) and not isinstance(ds["a"].data,
+                                                                    array_type("dask"))
+        v = xr.Dataset({"b": (("t",), x)})["b"]
+        assert isinstance(v.data, da.Array) and v.chunks == ((2, 2),)
+        assert float(v.sum().compute()) == 0.0
+        print("ok")
+        """)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.stdout.strip() == "ok", r.stderr

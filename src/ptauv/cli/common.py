@@ -41,13 +41,16 @@ def _main(debug: Annotated[bool, typer.Option(
 
 def setup_jax() -> None:
     """The command's JAX settings, before anything compiles: the fast compiler flags and the
-    persistent compilation cache (``docs/api.md``). Called on entering :func:`guard` (every
+    persistent compilation cache (``docs/api.md``), and xarray's lazy Dask probe
+    (:mod:`ptauv.dask_probe`). Called on entering :func:`guard` (every
     command that computes), not by the app's callback, so ``ptauv COMMAND --help`` does not
     import JAX."""
+    from .. import dask_probe
     from ..jax_config import enable_compilation_cache, use_fast_compile_flags
 
     use_fast_compile_flags()
     enable_compilation_cache()
+    dask_probe.install()  # xarray's Dask-array check without importing dask.array (~1 s)
 
 
 def say(text: str) -> None:
