@@ -298,25 +298,24 @@ def write_csv(df: pd.DataFrame, path: str | Path, float_format: str = CSV_FLOAT_
     by one ``%`` on a tuple instead of one Python call per value (pandas took 2.2 s of a 100 s
     run's 10,001 rows × 61 columns)."""
     path = Path(path)
-    specs, cols, floats = [], [], []
+    specs, cols, is_float = [], [], []
+    nan_rows = np.zeros(len(df), dtype=bool)
     for name in df.columns:
         v = df[name].to_numpy()
-        if v.dtype.kind == "f":
+        is_float.append(v.dtype.kind == "f")
+        if is_float[-1]:
             specs.append(float_format)
             cols.append(v.astype(np.float64).tolist())
-            floats.append(v)
+            nan_rows |= np.isnan(v)
         else:
             specs.append("%s")
             cols.append([_csv_field(x) for x in v.tolist()])
     row_fmt = ",".join(specs)
-    nan_rows = (np.zeros(len(df), dtype=bool) if not floats
-                else np.isnan(np.column_stack(floats)).any(axis=1))
-    lines = [_csv_field(str(c)) for c in df.columns]
-    lines = [",".join(lines)]
-    for i, row in enumerate(zip(*cols)):
-        if nan_rows[i]:
-            lines.append(",".join("" if (f != "%s" and x != x) else (f % x)
-                                  for f, x in zip(specs, row)))
+    lines = [",".join(_csv_field(str(c)) for c in df.columns)]
+    for nan, row in zip(nan_rows, zip(*cols)):
+        if nan:  # pandas writes NaN as an empty field, '%' as "nan"
+            lines.append(",".join("" if fl and x != x else f % x
+                                  for f, fl, x in zip(specs, is_float, row)))
         else:
             lines.append(row_fmt % row)
     with open(path, "w", newline="") as f:
