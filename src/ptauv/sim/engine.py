@@ -84,7 +84,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         vg = jax.vmap(g, in_axes=(list(axes), *rest_axes), axis_size=size)
         return lambda s_, *rest: vg(jax.tree_util.tree_leaves(s_), *rest)
 
-    @jax.jit  # traced and lowered once however often it is called; XLA inlines it (same program)
+    @jax.jit  # traced and lowered once however often it is called; XLA inlines it
     def rhs(s_: Scenario, t: Array, x: Array, **kw: Any) -> tuple[Array, dict[str, Array]]:
         dX, o = closed_loop(s_, t, unravel(x), **kw)
         return ravel_pytree(dX)[0], o
