@@ -55,6 +55,40 @@ def test_commands_that_compute_nothing_do_not_import_jax(args):
     assert not {"jax", "numpy", "xarray"} & mods
 
 
+def test_thrusters_command_computes_without_jax():
+    """``ptauv thrusters`` is NumPy and SciPy (the layout, its LPs): no JAX, xarray or Dask."""
+    mods = _modules_after(_cli("thrusters", "auv8", "--failures", "1"))
+    assert {"ptauv", "numpy", "scipy"} <= mods
+    assert not {"jax", "xarray", "dask"} & mods
+
+
+@pytest.mark.parametrize("jax_first", [False, True])
+def test_blocks_defined_before_jax_are_pytrees_once_it_is_imported(jax_first):
+    """A block module imported before JAX defers the pytree registration to JAX's import (the
+    hook in ptauv.blocks); either order gives a registered pytree whose leaves are its
+    parameters, that jit and vmap accept."""
+    code = f"""
+        import sys
+        {"import jax" if jax_first else ""}
+        from ptauv.model.thrusters import ThrusterSystem
+        from ptauv.layout_file import load_layout
+        th = ThrusterSystem.from_layout(load_layout("auv8"))
+        assert ("jax" in sys.modules) == {jax_first}
+        import jax, jax.numpy as jnp
+        from ptauv.blocks import _PENDING
+        assert not _PENDING
+        leaves = jax.tree_util.tree_leaves(th)
+        assert len(leaves) > 3 and all(hasattr(x, "shape") or isinstance(x, float)
+                                         for x in leaves), leaves
+        f = jax.jit(lambda t: jnp.sum(t.f_max))
+        assert float(f(th)) == float(sum(th.f_max))
+        print("ok")
+        """
+    r = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
+                       text=True)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+
+
 def test_light_preset_summary_agrees_with_the_full_loader():
     for name in preset_names():
         row = summary(name)

@@ -34,11 +34,13 @@ inputs from these declarations (nothing in them lists a block's parameters):
 from __future__ import annotations
 
 import dataclasses
+import importlib.abc
+import importlib.util
 import math
+import sys
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
-import jax
 import numpy as np
 
 from .frames import BODY_NAMES, DOF_NAMES
@@ -174,6 +176,8 @@ class Param:
         a + (b − a)·(10⁻³ + 0.998·σ(θ)); a lower bound only, a + exp(θ); an upper bound only,
         b − exp(θ); no bound, the identity. Works on JAX and NumPy values. The inverse raises
         ``ValueError`` outside the open interval (:meth:`tuning_text`)."""
+        import jax
+
         lo, hi = self.tune if isinstance(self.tune, tuple) else self.interval()
         if math.isfinite(lo) and math.isfinite(hi):
             a, w = lo + UNIT_MARGIN * (hi - lo), (1.0 - 2 * UNIT_MARGIN) * (hi - lo)
@@ -328,7 +332,8 @@ def is_concrete(value: Any) -> bool:
         return True
     if isinstance(value, (list, tuple)):
         return all(is_concrete(v) for v in value)
-    if isinstance(value, jax.Array):
+    jax = sys.modules.get("jax")  # no JAX array exists before JAX is imported
+    if jax is not None and isinstance(value, jax.Array):
         return not isinstance(value, jax.core.Tracer)
     return False
 
@@ -370,13 +375,61 @@ def _post_init(self: Any) -> None:
         self._validate()
 
 
+_PENDING: list[type] = []
+"""Block classes defined before JAX was imported, registered as pytrees once it is."""
+
+
+def _register_pending() -> None:
+    import jax
+
+    while _PENDING:
+        jax.tree_util.register_dataclass(_PENDING.pop(0))
+
+
+class _RegisterOnJaxImport(importlib.abc.MetaPathFinder):
+    """One-shot import hook: when ``jax`` is imported (by anyone), the pending block classes are
+    registered as pytrees as soon as its module has run, before the import statement returns.
+    So a JAX-free command (``ptauv thrusters``) can define blocks without importing JAX (~1–3 s),
+    and no block can reach JAX unregistered."""
+
+    def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> Any:
+        if fullname != "jax":
+            return None
+        if self in sys.meta_path:
+            sys.meta_path.remove(self)
+        spec = importlib.util.find_spec("jax")
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec  # pragma: no cover - no JAX installed (it is a dependency)
+        run = spec.loader.exec_module
+
+        def exec_module(module: Any) -> None:
+            run(module)
+            _register_pending()
+
+        spec.loader.exec_module = exec_module  # type: ignore[method-assign]
+        return spec
+
+
+_HOOK = _RegisterOnJaxImport()
+
+
 def pytree_block(cls: type[T]) -> type[T]:
     """Make ``cls`` a frozen, validated dataclass registered as a JAX pytree (parameters and
-    nested blocks are children, options are static)."""
+    nested blocks are children, options are static). Registered at once when JAX is imported,
+    otherwise the moment it is (:class:`_RegisterOnJaxImport`): importing a block module does
+    not import JAX."""
     cls.__post_init__ = _post_init  # type: ignore[attr-defined]
     cls._ptauv_block = True  # type: ignore[attr-defined]
     cls = dataclasses.dataclass(frozen=True)(cls)
-    jax.tree_util.register_dataclass(cls)
+    if "jax" in sys.modules:
+        _register_pending()  # (empty unless JAX arrived through a path the hook missed)
+        import jax
+
+        jax.tree_util.register_dataclass(cls)
+    else:
+        _PENDING.append(cls)
+        if _HOOK not in sys.meta_path:
+            sys.meta_path.insert(0, _HOOK)
     return cls
 
 

@@ -4,10 +4,10 @@ stacking identically structured pytrees along a run axis (no block machinery her
 from __future__ import annotations
 
 import dataclasses
+import sys
 from collections.abc import Sequence
 from typing import Any, TypeVar
 
-import jax
 import numpy as np
 
 T = TypeVar("T")
@@ -28,7 +28,8 @@ def to_plain(obj: Any) -> Any:
                 v = int(v)  # an integer parameter stored as float64 (it batches) reads as one
             out[f.name] = v
         return out
-    if isinstance(obj, (np.ndarray, jax.Array)):
+    jax = sys.modules.get("jax")  # no JAX array exists before JAX is imported
+    if isinstance(obj, np.ndarray) or (jax is not None and isinstance(obj, jax.Array)):
         arr = np.asarray(obj)
         return arr.item() if arr.ndim == 0 else arr.tolist()
     if isinstance(obj, (np.floating, np.integer)):
@@ -40,6 +41,8 @@ def to_plain(obj: Any) -> Any:
 
 def stack(items: Sequence[T]) -> T:
     """Stack identically-structured pytrees along a new leading (batch) axis."""
+    import jax
+
     if not items:
         raise ValueError("cannot stack an empty sequence")
     treedefs = {jax.tree_util.tree_structure(it) for it in items}
@@ -53,4 +56,6 @@ def stack(items: Sequence[T]) -> T:
 
 def unstack(batched: T, n: int) -> list[T]:
     """The ``n`` single pytrees of a batched one (inverse of :func:`stack`)."""
+    import jax
+
     return [jax.tree_util.tree_map(lambda a, i=i: np.asarray(a)[i], batched) for i in range(n)]

@@ -187,10 +187,10 @@ def thrusters_cmd(
     """Allocation matrix, rank, attainability λ* and per-DOF intercepts, healthy and after
     every single and double thruster failure (box: the layout's tau_max or the paper's τ_max;
     a 6-DOF layout, dofs = 6, includes its roll row)."""
-    with guard(None):
+    with guard(None, jax=False):  # NumPy and SciPy only: no JAX import (issue 23)
         from ..layout_file import load_layout, render_layout
-        from ..model.actuators import ActuatorParams
         from ..model.thrusters import ThrusterError
+        from ..paper import PAPER_TAU_MAX
 
         lay = load_layout(layout)
         if tau_max is not None:
@@ -205,7 +205,7 @@ def thrusters_cmd(
         elif lay.tau_max is not None:
             box = list(lay.tau_max)
         elif lay.n_dof == 5:
-            box = list(ActuatorParams().tau_max)
+            box = list(PAPER_TAU_MAX)  # ActuatorParams' default
         else:
             raise ThrusterError(f"layout {layout} is for {lay.n_dof} DOFs and names no box: "
                                 "give --tau-max (one value per DOF) or tau_max in the file")

@@ -79,11 +79,13 @@ def _anticipated() -> tuple[type[BaseException], ...]:
 
 
 @contextlib.contextmanager
-def guard(out: Path | None) -> Iterator[None]:
+def guard(out: Path | None, jax: bool = True) -> Iterator[None]:
     """Map anticipated input errors to exit 2 and anything unexpected to exit 3 (traceback
-    saved), so no traceback reaches a user. Sets up JAX first (:func:`setup_jax`)."""
+    saved), so no traceback reaches a user. Sets up JAX first (:func:`setup_jax`), unless
+    ``jax=False`` (a command that computes nothing in JAX and must not pay its import)."""
     try:
-        setup_jax()
+        if jax:
+            setup_jax()
         yield
     except typer.Exit:
         raise
