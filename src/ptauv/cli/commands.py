@@ -62,7 +62,7 @@ def scenarios() -> None:
 def show(scenario: Annotated[str, typer.Argument(help="preset name or TOML file")],
          allow_plugins: AllowPluginsOpt = False, plugin: PluginOpt = None) -> None:
     """Print the fully resolved scenario that would run (TOML, every key; validated as run does)."""
-    with guard(None), consent(allow_plugins, plugin):
+    with guard(None, jax=False), consent(allow_plugins, plugin):  # validates, compiles nothing
         from ..scenario import load_scenario
 
         sf = load_scenario(scenario)
@@ -75,7 +75,7 @@ def blocks(kind: Annotated[str | None, typer.Argument(
         ] = None) -> None:
     """List every registered block (built-in, installed and plugin) with its file keys,
     defaults, units, ranges and how studies may vary them."""
-    with guard(None):
+    with guard(None, jax=False):
         from ..catalog import describe
 
         typer.echo(describe(kind))
