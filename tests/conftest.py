@@ -20,3 +20,37 @@ if os.environ.get("PTAUV_TEST_PROFILE"):  # where the suite's time goes (tests/_
 
     _profile.install()
     pytest_runtest_protocol = _profile.pytest_runtest_protocol
+
+
+
+def _durations() -> dict[str, float]:
+    """Seconds per test id from ``tests/durations.tsv`` (the first two columns of a
+    ``PTAUV_TEST_PROFILE`` file: ``cut -f1,2 PROFILE > tests/durations.tsv``)."""
+    path = os.path.join(os.path.dirname(__file__), "durations.tsv")
+    out: dict[str, float] = {}
+    if os.path.isfile(path):
+        with open(path) as f:
+            for line in f:
+                parts = line.rstrip("\n").split("\t")
+                if len(parts) >= 2:
+                    try:
+                        out[parts[0]] = float(parts[1])
+                    except ValueError:
+                        continue
+    return out
+
+
+def pytest_collection_modifyitems(config, items):  # noqa: ANN001, ANN201
+    """Longest first (issue 23), from the durations a profiled run recorded
+    (``tests/durations.tsv``; 1 s for a test it does not list): modules by their total, and
+    within a module its tests by their own, so the two xdist workers do not end on one long
+    test while the other idles. A module's tests stay together (its fixtures are set up once).
+    Only the order changes: every collected test runs."""
+    known = _durations()
+    cost = {id(it): known.get(it.nodeid, 1.0) for it in items}
+    total: dict[str, float] = {}
+    for it in items:
+        total[it.nodeid.split("::")[0]] = total.get(it.nodeid.split("::")[0], 0.0) + cost[id(it)]
+    order = {id(it): i for i, it in enumerate(items)}
+    items.sort(key=lambda it: (-total[it.nodeid.split("::")[0]], it.nodeid.split("::")[0],
+                               -cost[id(it)], order[id(it)]))

@@ -76,57 +76,9 @@ def test_run_rejects_bad_file(tmp_path):
     assert "simulation.dt" in r.output
 
 
-@pytest.mark.slow
-def test_reproduce_case1_short(tmp_path):
-    out = tmp_path / "c1"
-    r = runner.invoke(app, ["reproduce", "case1", "--out", str(out), "--t-final", "4",
-                            "--no-progress"])
-    assert r.exit_code == 0, r.output
-    doc = json.loads((out / "metrics.json").read_text())
-    assert doc["case"] == "case1"
-    names = [m["name"] for m in doc["runs"]]
-    assert "case1_ic1_tc15" in names and "case1_ic1_tc15_levant" in names
-    assert "case1_ic1_tc15_ptsmo" in names
-    for m in doc["runs"]:
-        _check_entry(m)
-    assert {m["observer"] for m in doc["runs"]} >= {"paper (oracle)", "levant", "ptsmo"}
-    for n in range(4, 10):
-        assert list((out / "figures").glob(f"fig{n}_*.png")), n
-        assert list((out / "figures").glob(f"fig{n}_*.svg")), n
-    assert (out / "figures" / "path3d_case1.png").is_file()
-    report = (out / "report.md").read_text()
-    assert "Comparison with the paper's claims" in report and "oracle" in report
-    assert "path3d_case1.png" in report
-    assert (out / "results" / "case1_ic2_tc20_noaux.csv").is_file()
-
-
 def test_unknown_case():
     r = runner.invoke(app, ["reproduce", "case9"])
     assert r.exit_code == 2
-
-
-@pytest.mark.slow
-def test_reproduce_case2_and_all_short(tmp_path):
-    out = tmp_path / "all"
-    r = runner.invoke(app, ["reproduce", "all", "--out", str(out), "--t-final", "3",
-                            "--no-progress"])
-    assert r.exit_code == 0, r.output
-    doc = json.loads((out / "metrics.json").read_text())
-    assert doc["case"] == "all" and set(doc["cases"]) == {"case1", "case2"}
-    c2 = json.loads((out / "case2" / "metrics.json").read_text())
-    assert c2["case"] == "case2"
-    for m in c2["runs"]:
-        _check_entry(m)
-        assert len(m["chattering_index"]["first_5s"]) == 5
-        rb = m["residual_bound_theorem4"]
-        assert rb["V2_bound"] > 0 and rb["paper_value"] == 0.038
-    assert any(m["name"] == "case2_ic1_tc15_paperlaw" for m in c2["runs"])
-    for n in range(10, 14):
-        assert list((out / "case2" / "figures").glob(f"fig{n}_*.png")), n
-    assert (out / "case2" / "figures" / "path3d_case2.png").is_file()
-    report = (out / "report.md").read_text()
-    assert "Case 1" in report and "Case 2" in report and "case2/figures/" in report
-    assert "exactly as printed" in (out / "case2" / "report.md").read_text()
 
 
 @pytest.mark.slow

@@ -75,7 +75,7 @@ def test_blocks_defined_before_jax_are_pytrees_once_it_is_imported(jax_first):
         th = ThrusterSystem.from_layout(load_layout("auv8"))
         assert ("jax" in sys.modules) == {jax_first}
         import jax, jax.numpy as jnp
-        from ptauv.blocks import _PENDING
+        from ptauv.pytrees import _PENDING
         assert not _PENDING
         leaves = jax.tree_util.tree_leaves(th)
         assert len(leaves) > 3 and all(hasattr(x, "shape") or isinstance(x, float)

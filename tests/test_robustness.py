@@ -23,7 +23,8 @@ def test_study_definition():
 def test_quick_study_writes_its_report(tmp_path):
     rows = run_robustness(tmp_path, t_final=2.0, progress=False, log=lambda s: None, workers=0,
                           quick=True)
-    assert len(rows) == 3 * 5 and set(rows["observer"]) == {"levant"}
+    assert len(rows) == 2 * 4 and set(rows["observer"]) == {"levant"}
+    assert set(rows["controller"]) == {"pt_smc", "bl_smc"}
     report = (tmp_path / "robustness.md").read_text()
     assert "Where each predefined-time claim stops holding" in report
     assert "| pt_smc | levant | 15 |" in report and "| bl_smc | levant" not in report.split(

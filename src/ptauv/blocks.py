@@ -34,8 +34,6 @@ inputs from these declarations (nothing in them lists a block's parameters):
 from __future__ import annotations
 
 import dataclasses
-import importlib.abc
-import importlib.util
 import math
 import sys
 from collections.abc import Callable, Sequence
@@ -44,7 +42,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from .frames import BODY_NAMES, DOF_NAMES
-from .pytrees import stack, to_plain, unstack
+from .pytrees import register_dataclass, stack, to_plain, unstack
 
 T = TypeVar("T")
 
@@ -375,61 +373,14 @@ def _post_init(self: Any) -> None:
         self._validate()
 
 
-_PENDING: list[type] = []
-"""Block classes defined before JAX was imported, registered as pytrees once it is."""
-
-
-def _register_pending() -> None:
-    import jax
-
-    while _PENDING:
-        jax.tree_util.register_dataclass(_PENDING.pop(0))
-
-
-class _RegisterOnJaxImport(importlib.abc.MetaPathFinder):
-    """One-shot import hook: when ``jax`` is imported (by anyone), the pending block classes are
-    registered as pytrees as soon as its module has run, before the import statement returns.
-    So a JAX-free command (``ptauv thrusters``) can define blocks without importing JAX (~1–3 s),
-    and no block can reach JAX unregistered."""
-
-    def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> Any:
-        if fullname != "jax":
-            return None
-        if self in sys.meta_path:
-            sys.meta_path.remove(self)
-        spec = importlib.util.find_spec("jax")
-        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
-            return spec  # pragma: no cover - no JAX installed (it is a dependency)
-        run = spec.loader.exec_module
-
-        def exec_module(module: Any) -> None:
-            run(module)
-            _register_pending()
-
-        spec.loader.exec_module = exec_module  # type: ignore[method-assign]
-        return spec
-
-
-_HOOK = _RegisterOnJaxImport()
-
-
 def pytree_block(cls: type[T]) -> type[T]:
     """Make ``cls`` a frozen, validated dataclass registered as a JAX pytree (parameters and
-    nested blocks are children, options are static). Registered at once when JAX is imported,
-    otherwise the moment it is (:class:`_RegisterOnJaxImport`): importing a block module does
-    not import JAX."""
+    nested blocks are children, options are static), when JAX is imported
+    (:func:`ptauv.pytrees.register_dataclass`: importing a block module does not import JAX)."""
     cls.__post_init__ = _post_init  # type: ignore[attr-defined]
     cls._ptauv_block = True  # type: ignore[attr-defined]
     cls = dataclasses.dataclass(frozen=True)(cls)
-    if "jax" in sys.modules:
-        _register_pending()  # (empty unless JAX arrived through a path the hook missed)
-        import jax
-
-        jax.tree_util.register_dataclass(cls)
-    else:
-        _PENDING.append(cls)
-        if _HOOK not in sys.meta_path:
-            sys.meta_path.insert(0, _HOOK)
+    register_dataclass(cls)
     return cls
 
 

@@ -1,9 +1,12 @@
-"""Plain data of blocks and batches of them: the nested-dict form files and provenance use, and
-stacking identically structured pytrees along a run axis (no block machinery here)."""
+"""Plain data of blocks and batches of them: the nested-dict form files and provenance use,
+stacking identically structured pytrees along a run axis, and the pytree registration that
+waits for JAX's import (no block machinery here; this module does not import JAX)."""
 
 from __future__ import annotations
 
 import dataclasses
+import importlib.abc
+import importlib.util
 import sys
 from collections.abc import Sequence
 from typing import Any, TypeVar
@@ -11,6 +14,57 @@ from typing import Any, TypeVar
 import numpy as np
 
 T = TypeVar("T")
+
+_PENDING: list[type] = []
+"""Block classes defined before JAX was imported, registered as pytrees once it is."""
+
+
+def _register_pending() -> None:
+    import jax
+
+    while _PENDING:
+        jax.tree_util.register_dataclass(_PENDING.pop(0))
+
+
+class _RegisterOnJaxImport(importlib.abc.MetaPathFinder):
+    """One-shot import hook: when ``jax`` is imported (by anyone), the pending block classes are
+    registered as pytrees as soon as its module has run, before the import statement returns.
+    So a JAX-free command (``ptauv thrusters``) can define blocks without importing JAX (~1–3 s),
+    and no block can reach JAX unregistered."""
+
+    def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> Any:
+        if fullname != "jax":
+            return None
+        if self in sys.meta_path:
+            sys.meta_path.remove(self)
+        spec = importlib.util.find_spec("jax")
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec  # pragma: no cover - no JAX installed (it is a dependency)
+        run = spec.loader.exec_module
+
+        def exec_module(module: Any) -> None:
+            run(module)
+            _register_pending()
+
+        spec.loader.exec_module = exec_module  # type: ignore[method-assign]
+        return spec
+
+
+_HOOK = _RegisterOnJaxImport()
+
+
+def register_dataclass(cls: type) -> None:
+    """Register the dataclass ``cls`` as a JAX pytree (``jax.tree_util.register_dataclass``): at
+    once when JAX is imported, otherwise the moment it is (:class:`_RegisterOnJaxImport`)."""
+    if "jax" in sys.modules:
+        _register_pending()  # (empty unless JAX arrived through a path the hook missed)
+        import jax
+
+        jax.tree_util.register_dataclass(cls)
+    else:
+        _PENDING.append(cls)
+        if _HOOK not in sys.meta_path:
+            sys.meta_path.insert(0, _HOOK)
 
 
 def to_plain(obj: Any) -> Any:

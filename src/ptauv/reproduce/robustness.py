@@ -68,9 +68,12 @@ def conditions(noise: tuple[float, ...] = NOISE, rates: tuple[int, ...] = RATES,
 
 def compare_spec(t_final: float = 30.0, noise: tuple[float, ...] = NOISE,
                  rates: tuple[int, ...] = RATES, observers: tuple[str, ...] | None = None,
-                 log_interval: float = 0.01) -> dict[str, Any]:
-    """The comparison (a compare-file mapping) the study runs."""
+                 log_interval: float = 0.01, controllers: tuple[str, ...] | None = None
+                 ) -> dict[str, Any]:
+    """The comparison (a compare-file mapping) the study runs (``observers``, ``controllers``:
+    a subset of :data:`OBSERVERS`, :data:`CONTROLLERS` by label; default all)."""
     obs = {k: v for k, v in OBSERVERS.items() if observers is None or k in observers}
+    ctrl = {k: v for k, v in CONTROLLERS.items() if controllers is None or k in controllers}
     scenarios: dict[str, Any] = {}
     for o_label, o_ref in obs.items():
         for c_label, _, _, tables in conditions(noise, rates):
@@ -79,7 +82,7 @@ def compare_spec(t_final: float = 30.0, noise: tuple[float, ...] = NOISE,
     return {"name": "robustness", "seed": 13, "chunk_size": 1, "t_final": t_final,
             "log_interval": log_interval,
             "description": "PT controllers and a baseline under noise, control rate and current",
-            "controllers": {k: {"from": v} for k, v in CONTROLLERS.items()},
+            "controllers": {k: {"from": v} for k, v in ctrl.items()},
             "scenarios": scenarios}
 
 
@@ -98,8 +101,10 @@ def run_robustness(out: Path, t_final: float | None = None, progress: bool = Tru
     from ..compare import compare_from_dict, run_compare
 
     kw: dict[str, Any] = {}
-    if quick:  # the test: one observer, fewer levels
-        kw = {"noise": (0, 3), "rates": (100, 10), "observers": ("levant",)}
+    if quick:  # the test: one observer, the PT SMC and the baseline, fewer levels (noise0 is
+        # also the 100 Hz rate level: control at 100 Hz on the true state)
+        kw = {"noise": (0, 3), "rates": (10,), "observers": ("levant",),
+              "controllers": ("pt_smc", "bl_smc")}
     spec = compare_spec(t_final or 30.0, **kw)
     cmp = compare_from_dict(spec, "robustness study")
     table = run_compare(cmp, out / "compare", workers=workers, progress=progress, log=log,
