@@ -11,6 +11,7 @@ Dataset.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from functools import partial
 from typing import Any
@@ -33,7 +34,8 @@ from .state import FAIL_NONE, FAIL_NONFINITE, FAIL_PITCH, Carry, SimResult
 
 def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None = None,
                   keep_logs: bool = True, axes: tuple[int | None, ...] | None = None,
-                  size: int | None = None, remat: bool = False) -> SimResult:
+                  size: int | None = None, remat: bool = False, n_live: Any = None
+                  ) -> SimResult:
     """Simulate one scenario, or a batch: the pure function behind :func:`run` and
     :func:`run_batch`, for use inside your own ``jax.jit`` / ``jax.grad`` (the tuner and the
     falsifier differentiate through it). ``cfg``, ``keep_logs``, ``axes``, ``size`` and
@@ -59,10 +61,18 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     ``remat`` (static): wrap each RK4 step in ``jax.checkpoint``, so reverse-mode
     differentiation stores one carry per step and recomputes the stages instead of storing
     every stage's intermediates (:mod:`ptauv.falsify`); the forward program is the same.
+
+    ``n_live`` (traced, optional): the run's true number of steps when ``cfg`` is a longer
+    *compiled* horizon (:func:`compiled_config`): the steps from ``n_live`` on are not taken (the
+    passes after the last log skip their steps), the metrics stop at the last log, and the logs
+    beyond it (the pad) are left for the caller to cut (:func:`run` does). The runs of one
+    structure whose horizons round to the same compiled horizon share one program; the steps
+    taken, and so every result, are those of ``cfg`` with ``t_final = n_live·dt``.
     """
     dt = cfg.dt
     n_ctrl = cfg.control_every
     n_steps = cfg.n_steps
+    horizon: Any = n_steps if n_live is None else n_live  # steps taken
     sampled = n_ctrl > 0
     pitch_lim = math.radians(cfg.pitch_limit_deg)
     leaves, tdef = jax.tree_util.tree_flatten(scn)
@@ -148,7 +158,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         xn = advance(scn, c.k, c.X, c.hold, c.vc, meas)
         all_finite = jnp.isfinite(jnp.max(jnp.abs(xn), axis=-1))  # NaN and inf propagate
         ok = all_finite & (jnp.abs(xn[..., pitch]) < pitch_lim)  # η leads the flat state
-        live = c.k < n_steps  # the steps after the horizon (last outer pass) change nothing
+        live = c.k < horizon  # the steps after the horizon (last outer pass) change nothing
         fresh_fail = (c.code == FAIL_NONE) & ~ok & live
         code = jnp.where(fresh_fail, jnp.where(all_finite, FAIL_PITCH, FAIL_NONFINITE), c.code)
         k_fail = jnp.where(fresh_fail, c.k + 1, c.k_fail)
@@ -171,18 +181,29 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
             x, hold = select(keep_run, (xc, hc), (x, hold))
         return Carry(c.k + 1, x, hold, code, k_fail, x_bad, vc, meas), None
 
+    def steps(c: Carry) -> Carry:
+        return jax.lax.scan(jax.checkpoint(step) if remat else step, c, None,
+                            length=cfg.log_every)[0]
+
     def outer(state: tuple, _: None) -> tuple[tuple, dict[str, Array]]:
         c, acc = state
-        k = jnp.minimum(c.k, n_steps)  # the last pass logs the final state at t_final
+        k = jnp.minimum(c.k, horizon)  # the last pass logs the final state at t_final
         meas = c.meas
         if has_sensors and not sampled:
             meas = sample(scn, c.meas, c.X, k, c.vc)
         log = logged_at(scn, k, c.X, c.hold, c.vc, meas)
         if mi is not None:
             masked = (c.code != FAIL_NONE) & (k > c.k_fail)  # as the Dataset masks samples
-            acc = update(acc, k * dt, log, masked, tau_max, mi)
-        c, _ = jax.lax.scan(jax.checkpoint(step) if remat else step, c, None,
-                            length=cfg.log_every)
+            new = update(acc, k * dt, log, masked, tau_max, mi)
+            acc = new if n_live is None else jax.tree_util.tree_map(  # the pad adds nothing
+                lambda a, b: jnp.where(c.k <= horizon, a, b), new, acc)
+        if n_live is None:
+            c = steps(c)
+        else:  # a compiled horizon longer than the run's: the passes after it (the pad) take
+            # no step, the counter advances as the steps would (the logged evaluation stays
+            # outside the conditional: inside one, XLA rounds some logged forces differently)
+            c = jax.lax.cond(c.k < horizon, steps,
+                             lambda c_: c_._replace(k=c_.k + cfg.log_every), c)
         return (c, acc), (log if keep_logs else {})
 
     zero_i = jnp.zeros(lead, dtype=jnp.int64)
@@ -212,6 +233,33 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     return SimResult(logs, final, carry.code, carry.k_fail, i_fail, acc)
 
 
+MIN_COMPILED_LOGS = 256
+"""The fewest log instants a compiled single-run program has (:func:`compiled_config`)."""
+
+
+def compiled_config(cfg: SimConfig) -> SimConfig:
+    """The horizon :func:`run` compiles for ``cfg``: the log count rounded up to a power of two
+    (at least :data:`MIN_COMPILED_LOGS`), so runs of one structure whose horizons differ share a
+    program (the suite's and a user's compilation cache serve them). Returns ``cfg`` itself
+    when it is already such a horizon. Its passes beyond the run's horizon take no step (see
+    ``n_live`` in :func:`simulate_pure`); what they cost is one logged evaluation each, at most
+    as many as the run has logs, and the logs' memory at most doubles."""
+    n_logs = cfg.n_steps // cfg.log_every + 1
+    want = max(MIN_COMPILED_LOGS, 1 << (n_logs - 1).bit_length())
+    t_final = (want - 1) * cfg.log_every * cfg.dt
+    if want == n_logs or t_final > 1e6:  # (SimConfig's largest horizon)
+        return cfg
+    big = dataclasses.replace(cfg, t_final=t_final)
+    return big if big.n_steps == (want - 1) * cfg.log_every else cfg
+
+
+@partial(jax.jit, static_argnums=(1, 2))
+def _cut(logs: Any, n: int, axis: int) -> Any:
+    """The first ``n`` log instants along ``axis`` (one small program per ``n``: ~0.1 ms a
+    call, where a copy through the host costs ~1.7 ms for Case 1's logs)."""
+    return jax.tree_util.tree_map(lambda a: jax.lax.slice_in_dim(a, 0, n, axis=axis), logs)
+
+
 run_compiled = jax.jit(simulate_pure, static_argnums=(1, 3, 6))
 """``jax.jit`` of :func:`simulate_pure` for one run (arguments as it; what :func:`run` calls)."""
 
@@ -239,8 +287,17 @@ def run(scn: Scenario, cfg: SimConfig | None = None, metrics: online.MetricInput
     ``metrics``: accumulate the run metrics in the loop (``SimResult.metrics``; see
     :mod:`ptauv.sim.online`); ``logs=False``: return no trajectories (a different compiled
     program); ``remat``: ``jax.checkpoint`` every RK4 step (for reverse-mode derivatives of long
-    runs; the forward program is the same)."""
-    return run_compiled(scn, cfg or SimConfig(), metrics, bool(logs), None, None, bool(remat))
+    runs; the forward program is the same). The program is compiled for the horizon
+    :func:`compiled_config` gives (its steps beyond ``cfg.t_final`` are not taken and its logs
+    are cut to ``cfg``'s instants: the results are those of ``cfg`` bit for bit), so runs of
+    one structure whose horizons round to the same one share a compiled program."""
+    cfg = cfg or SimConfig()
+    big = compiled_config(cfg)
+    if big is cfg:
+        return run_compiled(scn, cfg, metrics, bool(logs), None, None, bool(remat))
+    res = run_compiled(scn, big, metrics, bool(logs), None, None, bool(remat),
+                       jnp.asarray(cfg.n_steps, dtype=jnp.int64))
+    return res._replace(logs=_cut(res.logs, cfg.n_steps // cfg.log_every + 1, 0))
 
 
 def run_batch(batch: Scenario, cfg: SimConfig | None = None,
@@ -251,6 +308,9 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
     (see :func:`ptauv.blocks.stack`). ``metrics`` (leaves with the same leading run axis) and
     ``logs`` as in :func:`run`; a batch with ``logs=False`` keeps only a few 5-vectors per run
     whatever the horizon.
+
+    Without logs the program is compiled for :func:`compiled_config`'s horizon (shared by the
+    horizons that round to it; the steps taken are the run's own), with logs for ``cfg``'s.
 
     ``share=True`` passes the leaves every run holds in common once (:func:`batch_axes`), so
     the work that depends only on them and on time is done once per batch instead of once per
@@ -267,5 +327,9 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
     packed = jax.tree_util.tree_unflatten(tdef, [np.asarray(x)[0] if ax is None else x
                                                  for x, ax in zip(leaves, axes)])
     size = int(np.shape(leaves[0])[0])
-    return _run_batch(packed, cfg or SimConfig(), metrics, bool(logs), tuple(axes), size,
-                      bool(remat))
+    cfg = cfg or SimConfig()
+    big = cfg if logs else compiled_config(cfg)  # with logs: exact (their memory × runs)
+    if big is cfg:
+        return _run_batch(packed, cfg, metrics, bool(logs), tuple(axes), size, bool(remat))
+    return _run_batch(packed, big, metrics, False, tuple(axes), size, bool(remat),
+                      jnp.asarray(cfg.n_steps, dtype=jnp.int64))

@@ -1,0 +1,77 @@
+"""Compiled horizons (issue 23): ``run()`` and metrics-only ``run_batch()`` compile the loop
+for a horizon rounded up to a power-of-two log count and take only the run's own steps, so
+runs of one structure share a program, and every result equals the exact horizon's bit for
+bit (``docs/decisions.md``, "Compiled horizons")."""
+
+import dataclasses
+
+import jax
+import numpy as np
+import pytest
+
+import ptauv
+from ptauv.blocks import stack
+from ptauv.sim import engine, online
+
+
+def _pd():
+    return ptauv.Scenario(controller=ptauv.ComputedTorquePD(), observer=ptauv.NoObserver())
+
+
+def _same(a, b):
+    la, lb = jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)
+    assert len(la) == len(lb) and len(la) > 0
+    for x, y in zip(la, lb):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def test_compiled_config_rounds_the_log_count_up_to_a_power_of_two():
+    cc = engine.compiled_config
+    c = ptauv.SimConfig(t_final=1.3)  # 131 instants -> 256
+    assert cc(c).t_final == pytest.approx(2.55) and cc(c).n_steps == 2550
+    assert cc(c).log_every == c.log_every and cc(c).dt == c.dt
+    exact = ptauv.SimConfig(t_final=2.55)  # already 256 instants: itself
+    assert cc(exact) is exact
+    assert cc(ptauv.SimConfig(t_final=30.0)).t_final == pytest.approx(40.95)  # 3001 -> 4096
+    slow_log = ptauv.SimConfig(t_final=20.0, log_interval=0.1)  # 201 -> 256 at 0.1 s
+    assert cc(slow_log).t_final == pytest.approx(25.5)
+    huge = ptauv.SimConfig(t_final=9e5, dt=0.1, log_interval=0.1)  # would exceed 1e6 s
+    assert cc(huge) is huge
+
+
+@pytest.mark.parametrize("with_metrics", [False, True])
+def test_horizons_share_one_program_and_equal_the_exact_run(with_metrics):
+    scn = _pd()
+    cfgs = [ptauv.SimConfig(t_final=t) for t in (0.5, 1.3, 2.07)]
+    assert len({engine.compiled_config(c) for c in cfgs}) == 1
+    mi = (jax.tree_util.tree_map(lambda a: a[0], online.metric_inputs([scn]))
+          if with_metrics else None)
+    before = engine.run_compiled._cache_size()
+    got = [engine.run(scn, c, metrics=mi) for c in cfgs]
+    assert engine.run_compiled._cache_size() == before + 1  # one program for three horizons
+    for c, r in zip(cfgs, got):
+        assert r.logs["eta"].shape == (c.n_steps // c.log_every + 1, 5)
+        want = engine.run_compiled(scn, c, mi, True, None, None, False)  # the exact horizon
+        _same(r, want)
+
+
+def test_a_failing_run_fails_at_the_same_step():
+    scn = dataclasses.replace(_pd(), eta0=np.array([0.5, 1.5, -0.05, -0.17, 0.35]))
+    cfg = ptauv.SimConfig(t_final=1.0, pitch_limit_deg=10.3)  # |θ| passes 10.3° at ~0.6 s
+    r = engine.run(scn, cfg)
+    want = engine.run_compiled(scn, cfg, None, True, None, None, False)
+    _same(r, want)
+    assert int(r.fail_code) != 0 and 300 < int(r.fail_step) < 900  # mid-run: freeze, step agree
+
+
+def test_metrics_only_batches_share_a_program_and_equal_the_exact_batch():
+    scns = [dataclasses.replace(_pd(), eta0=np.array([0.5 + 0.1 * i, 1.5, -0.05, 0.17, 0.35]))
+            for i in range(3)]
+    mi = online.metric_inputs(scns)
+    batch = stack(scns)
+    for t in (0.8, 1.9):
+        cfg = ptauv.SimConfig(t_final=t)
+        got = engine.run_batch(batch, cfg, metrics=mi, logs=False)
+        want = engine._run_batch(batch, cfg, mi, False, (0,) * len(jax.tree_util.tree_leaves(
+            batch)), 3, False)
+        _same(got, want)
