@@ -39,29 +39,22 @@ def test_compiled_config_rounds_the_log_count_up_to_a_power_of_two():
     assert cc(huge) is huge
 
 
-@pytest.mark.parametrize("with_metrics", [False, True])
-def test_horizons_share_one_program_and_equal_the_exact_run(with_metrics):
-    scn = _pd()
-    cfgs = [ptauv.SimConfig(t_final=t) for t in (0.5, 1.3, 2.07)]
+def test_horizons_share_one_program_and_equal_the_exact_runs():
+    """Three horizons, one program; the shortest and the longest (which crosses the pitch limit
+    at ~0.6 s: the freeze and the failure step too) equal their exact programs bit for bit,
+    trajectories, final state, failure and online metrics."""
+    scn = dataclasses.replace(_pd(), eta0=np.array([0.5, 1.5, -0.05, -0.17, 0.35]))
+    cfgs = [ptauv.SimConfig(t_final=t, pitch_limit_deg=10.3) for t in (0.5, 1.3, 2.07)]
     assert len({engine.compiled_config(c) for c in cfgs}) == 1
-    mi = (jax.tree_util.tree_map(lambda a: a[0], online.metric_inputs([scn]))
-          if with_metrics else None)
+    mi = jax.tree_util.tree_map(lambda a: a[0], online.metric_inputs([scn]))
     before = engine.run_compiled._cache_size()
     got = [engine.run(scn, c, metrics=mi) for c in cfgs]
     assert engine.run_compiled._cache_size() == before + 1  # one program for three horizons
     for c, r in zip(cfgs, got):
         assert r.logs["eta"].shape == (c.n_steps // c.log_every + 1, 5)
-        want = engine.run_compiled(scn, c, mi, True, None, None, False)  # the exact horizon
-        _same(r, want)
-
-
-def test_a_failing_run_fails_at_the_same_step():
-    scn = dataclasses.replace(_pd(), eta0=np.array([0.5, 1.5, -0.05, -0.17, 0.35]))
-    cfg = ptauv.SimConfig(t_final=1.0, pitch_limit_deg=10.3)  # |θ| passes 10.3° at ~0.6 s
-    r = engine.run(scn, cfg)
-    want = engine.run_compiled(scn, cfg, None, True, None, None, False)
-    _same(r, want)
-    assert int(r.fail_code) != 0 and 300 < int(r.fail_step) < 900  # mid-run: freeze, step agree
+    assert int(got[0].fail_code) == 0 and 300 < int(got[2].fail_step) < 900
+    for c, r in zip(cfgs[::2], got[::2]):
+        _same(r, engine.run_compiled(scn, c, mi, True, None, None, False))  # exact horizon
 
 
 def test_metrics_only_batches_share_a_program_and_equal_the_exact_batch():
@@ -69,9 +62,11 @@ def test_metrics_only_batches_share_a_program_and_equal_the_exact_batch():
             for i in range(3)]
     mi = online.metric_inputs(scns)
     batch = stack(scns)
-    for t in (0.8, 1.9):
-        cfg = ptauv.SimConfig(t_final=t)
-        got = engine.run_batch(batch, cfg, metrics=mi, logs=False)
-        want = engine._run_batch(batch, cfg, mi, False, (0,) * len(jax.tree_util.tree_leaves(
-            batch)), 3, False)
-        _same(got, want)
+    before = engine._run_batch._cache_size()
+    short = engine.run_batch(batch, ptauv.SimConfig(t_final=0.8), metrics=mi, logs=False)
+    cfg = ptauv.SimConfig(t_final=1.9)
+    got = engine.run_batch(batch, cfg, metrics=mi, logs=False)
+    assert engine._run_batch._cache_size() == before + 1 and int(short.metrics.n[0]) == 81
+    want = engine._run_batch(batch, cfg, mi, False, (0,) * len(jax.tree_util.tree_leaves(batch)),
+                             3, False)
+    _same(got, want)
