@@ -282,7 +282,7 @@ def batch_axes(batch: Scenario, varying: Any = ()) -> tuple[int | None, ...]:
 
 def run(scn: Scenario, cfg: SimConfig | None = None, metrics: online.MetricInputs | None = None,
         logs: bool = True, remat: bool = False) -> SimResult:
-    """Simulate one scenario (compiled once per structure); returns JAX arrays.
+    """Simulate one scenario (compiled once per structure and compiled horizon); returns JAX arrays.
 
     ``metrics``: accumulate the run metrics in the loop (``SimResult.metrics``; see
     :mod:`ptauv.sim.online`); ``logs=False``: return no trajectories (a different compiled
