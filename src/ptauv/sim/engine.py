@@ -253,11 +253,11 @@ def compiled_config(cfg: SimConfig) -> SimConfig:
     return big if big.n_steps == (want - 1) * cfg.log_every else cfg
 
 
-@partial(jax.jit, static_argnums=(1, 2))
 def _cut(logs: Any, n: int, axis: int) -> Any:
-    """The first ``n`` log instants along ``axis`` (one small program per ``n``: ~0.1 ms a
-    call, where a copy through the host costs ~1.7 ms for Case 1's logs)."""
-    return jax.tree_util.tree_map(lambda a: jax.lax.slice_in_dim(a, 0, n, axis=axis), logs)
+    """The first ``n`` log instants along ``axis``, sliced on the host (~0.6 ms for Case 1's
+    logs; a jitted slice costs 0.1–0.3 s of compile per log count, measured)."""
+    idx = (slice(None),) * axis + (slice(0, n),)
+    return jax.tree_util.tree_map(lambda a: jnp.asarray(np.asarray(a)[idx]), logs)
 
 
 run_compiled = jax.jit(simulate_pure, static_argnums=(1, 3, 6))
