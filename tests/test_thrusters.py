@@ -102,21 +102,60 @@ def _random_cases(n_cases, rng):
     return cases
 
 
-def _reference(B, tau, lo, hi, q, w):
-    """Both stages with cvxpy (Clarabel, tight tolerances): y* and f*, and whether the
-    solver reported an accurate optimum."""
+class _Reference:
+    """Both stages with cvxpy (Clarabel, tight tolerances), built once per layout size as
+    parametrised problems (DPP: each case only sets the parameters, no re-canonicalisation):
+    stage 1 min ‖diag(q)(B x − τ)‖² as ‖(diag(q)B) x − q∘τ‖², stage 2 min ‖w∘f‖² with B f = y*.
+    ``solve`` returns y*, f* and whether the solver reported an accurate optimum."""
+
+    def __init__(self, n: int) -> None:
+        import cvxpy as cp
+
+        self.cp = cp
+        self.QB, self.qtau = cp.Parameter((5, n)), cp.Parameter(5)
+        self.B, self.y = cp.Parameter((5, n)), cp.Parameter(5)
+        self.lo, self.hi, self.w = cp.Parameter(n), cp.Parameter(n), cp.Parameter(n, nonneg=True)
+        self.x, self.f = cp.Variable(n), cp.Variable(n)
+        self.p1 = cp.Problem(cp.Minimize(cp.sum_squares(self.QB @ self.x - self.qtau)),
+                             [self.x >= self.lo, self.x <= self.hi])
+        self.p2 = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(self.w, self.f))),
+                             [self.B @ self.f == self.y, self.f >= self.lo, self.f <= self.hi])
+        assert self.p1.is_dpp() and self.p2.is_dpp()
+
+    def solve(self, B, tau, lo, hi, q, w):
+        """The parametrised solve where Clarabel reports both stages optimal; otherwise the
+        problems built afresh in their direct form (:func:`_reference_direct`), as judged."""
+        self.QB.value, self.qtau.value = q[:, None] * B, q * tau
+        self.lo.value, self.hi.value, self.B.value, self.w.value = lo, hi, B, w
+        try:
+            self.p1.solve(solver="CLARABEL", **_TOL)
+            if self.p1.status == "optimal":
+                y = B @ self.x.value
+                self.y.value = y
+                self.p2.solve(solver="CLARABEL", **_TOL)
+                if self.p2.status == "optimal":
+                    return y, self.f.value, True
+        except self.cp.error.SolverError:
+            pass
+        return _reference_direct(B, tau, lo, hi, q, w)
+
+
+_TOL = dict(tol_gap_abs=1e-13, tol_gap_rel=1e-13, tol_feas=1e-13)
+
+
+def _reference_direct(B, tau, lo, hi, q, w):
+    """Both stages built for this case (the form the tolerances of the test were set on)."""
     import cvxpy as cp
 
-    tol = dict(tol_gap_abs=1e-13, tol_gap_rel=1e-13, tol_feas=1e-13)
     x = cp.Variable(B.shape[1])
     p1 = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(q, B @ x - tau))),
                     [x >= lo, x <= hi])
-    p1.solve(solver="CLARABEL", **tol)
+    p1.solve(solver="CLARABEL", **_TOL)
     y = B @ x.value
     f = cp.Variable(B.shape[1])
     p2 = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(w, f))),
                     [B @ f == y, f >= lo, f <= hi])
-    p2.solve(solver="CLARABEL", **tol)
+    p2.solve(solver="CLARABEL", **_TOL)
     return y, f.value, p1.status == "optimal" and p2.status == "optimal"
 
 
@@ -142,11 +181,12 @@ def test_allocation_matches_a_reference_qp_solver(n_thr):
     f, y = np.asarray(res.f), np.asarray(res.y)
     assert np.asarray(res.converged).all()
     inaccurate = 0
+    ref = _Reference(n_thr)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for i, (B, tau, lo, hi, q, w) in enumerate(cases):
             assert np.all(f[i] >= lo - 1e-12) and np.all(f[i] <= hi + 1e-12)
-            yr, fr, ok = _reference(B, tau, lo, hi, q, w)
+            yr, fr, ok = ref.solve(B, tau, lo, hi, q, w)
             scale = max(1.0, np.max(np.abs(fr)))
             if np.max(np.abs(f[i] - fr)) <= 1e-6 * scale:
                 np.testing.assert_allclose(y[i], yr, atol=1e-6 * max(1.0, np.max(np.abs(yr))))
