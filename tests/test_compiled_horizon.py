@@ -37,6 +37,8 @@ def test_compiled_config_rounds_the_log_count_up_to_a_power_of_two():
     assert cc(slow_log).t_final == pytest.approx(25.5)
     huge = ptauv.SimConfig(t_final=9e5, dt=0.1, log_interval=0.1)  # would exceed 1e6 s
     assert cc(huge) is huge
+    every_step = ptauv.SimConfig(t_final=1.0, log_interval=1e-3)  # log_every = 1: exact (a
+    assert cc(every_step) is every_step  # one-step inner loop in the cond rounds differently)
 
 
 def test_horizons_share_one_program_and_equal_the_exact_runs():
@@ -70,3 +72,24 @@ def test_metrics_only_batches_share_a_program_and_equal_the_exact_batch():
     want = engine._run_batch(batch, cfg, mi, False, (0,) * len(jax.tree_util.tree_leaves(batch)),
                              3, False)
     _same(got, want)
+
+
+@pytest.mark.slow
+def test_run_under_jit_and_grad_compiles_the_exact_horizon():
+    """Inside the caller's transform (tracers) ``run`` compiles the exact horizon: jit, grad
+    work (the host-side cut cannot see traced values), and the traced run equals the concrete
+    one, which used the compiled horizon, to rounding (inlined in the caller's program the loop
+    fuses differently: one element of 30 differed by one ulp, measured)."""
+    import jax.numpy as jnp
+
+    scn, cfg = _pd(), ptauv.SimConfig(t_final=0.05)
+    f = lambda e0: engine.run(dataclasses.replace(scn, eta0=e0), cfg)  # noqa: E731
+    eta0 = jnp.asarray(scn.eta0)
+    traced, concrete = jax.jit(f)(eta0), f(eta0)
+    for a, b in zip(jax.tree_util.tree_leaves((traced.logs, traced.final)),
+                    jax.tree_util.tree_leaves((concrete.logs, concrete.final))):
+        assert np.shape(a) == np.shape(b)
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-13, atol=1e-13)
+    g = jax.grad(lambda e0: f(e0).final.eta.sum())(eta0)
+    assert np.all(np.isfinite(np.asarray(g))) and np.abs(np.asarray(g)).max() > 0
+

@@ -131,3 +131,33 @@ def test_the_lazy_dask_probe_gives_xarray_the_same_answers():
         """)
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.stdout.strip() == "ok", r.stderr
+
+
+def test_blocks_are_registered_where_ptauv_meets_jax_even_if_the_hook_was_bypassed():
+    """Another import hook ahead of ptauv's resolves ``jax`` itself: the pending classes are
+    still registered where ptauv's code meets JAX (here :mod:`ptauv.jax_config`)."""
+    code = """
+        import importlib.machinery, sys
+        from ptauv.model.thrusters import ThrusterSystem
+
+        class Shadow:
+            def find_spec(self, name, path=None, target=None):
+                if name == "jax":
+                    return importlib.machinery.PathFinder.find_spec(name, path)
+                return None
+
+        sys.meta_path.insert(0, Shadow())
+        import jax
+        from ptauv.pytrees import _PENDING
+        assert _PENDING  # the hook was bypassed
+        import ptauv.jax_config  # noqa: F401  (what every JAX path of ptauv imports)
+        assert not _PENDING
+        from ptauv.layout_file import load_layout
+        th = ThrusterSystem.from_layout(load_layout("auv8"))
+        assert len(jax.tree_util.tree_leaves(th)) > 3
+        print("ok")
+        """
+    r = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
+                       text=True)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+

@@ -34,6 +34,10 @@ from pathlib import Path
 
 import jax
 
+from .pytrees import ensure_registered
+
+ensure_registered()  # blocks defined before JAX, if another import hook resolved it
+
 jax.config.update("jax_enable_x64", True)
 
 

@@ -8,6 +8,7 @@ import dataclasses
 import importlib.abc
 import importlib.util
 import sys
+import threading
 from collections.abc import Sequence
 from typing import Any, TypeVar
 
@@ -17,13 +18,26 @@ T = TypeVar("T")
 
 _PENDING: list[type] = []
 """Block classes defined before JAX was imported, registered as pytrees once it is."""
+_LOCK = threading.RLock()
 
 
 def _register_pending() -> None:
+    """Register every pending block class (JAX must be importable; idempotent)."""
+    if not _PENDING:
+        return
     import jax
 
-    while _PENDING:
-        jax.tree_util.register_dataclass(_PENDING.pop(0))
+    with _LOCK:
+        while _PENDING:
+            jax.tree_util.register_dataclass(_PENDING.pop(0))
+
+
+def ensure_registered() -> None:
+    """Register the block classes still pending, if JAX is imported. Called where ptauv's own
+    code meets JAX (the simulation entry, :func:`stack`, :mod:`ptauv.jax_config`), so a block
+    reaches JAX registered even if another import hook resolved ``jax`` before ours."""
+    if _PENDING and "jax" in sys.modules:
+        _register_pending()
 
 
 class _RegisterOnJaxImport(importlib.abc.MetaPathFinder):
@@ -56,15 +70,16 @@ _HOOK = _RegisterOnJaxImport()
 def register_dataclass(cls: type) -> None:
     """Register the dataclass ``cls`` as a JAX pytree (``jax.tree_util.register_dataclass``): at
     once when JAX is imported, otherwise the moment it is (:class:`_RegisterOnJaxImport`)."""
-    if "jax" in sys.modules:
-        _register_pending()  # (empty unless JAX arrived through a path the hook missed)
-        import jax
+    with _LOCK:  # (another thread may be importing JAX)
+        if "jax" in sys.modules:
+            _register_pending()  # (empty unless JAX arrived through a path the hook missed)
+            import jax
 
-        jax.tree_util.register_dataclass(cls)
-    else:
-        _PENDING.append(cls)
-        if _HOOK not in sys.meta_path:
-            sys.meta_path.insert(0, _HOOK)
+            jax.tree_util.register_dataclass(cls)
+        else:
+            _PENDING.append(cls)
+            if _HOOK not in sys.meta_path:
+                sys.meta_path.insert(0, _HOOK)
 
 
 def to_plain(obj: Any) -> Any:
@@ -97,6 +112,7 @@ def stack(items: Sequence[T]) -> T:
     """Stack identically-structured pytrees along a new leading (batch) axis."""
     import jax
 
+    ensure_registered()
     if not items:
         raise ValueError("cannot stack an empty sequence")
     treedefs = {jax.tree_util.tree_structure(it) for it in items}

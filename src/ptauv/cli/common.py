@@ -132,7 +132,7 @@ def plan_run(spec: object, out: Path) -> None:
 
     cfg = spec.config  # type: ignore[attr-defined]
     n_logs = logged_instants(cfg)
-    memory = 3 * log_bytes(cfg)  # the compiled horizon's logs (≤ 2×, see run()) + the cut copy
+    memory = 3 * log_bytes(cfg)  # the compiled horizon's logs (≤ 2× above 128 instants) + the cut
     disk = log_bytes(cfg) * (8 + 19) / 8 + 2e6  # NetCDF (8 B per value) + CSV (19 B)
     say(f"plan: {cfg.n_steps:,} RK4 steps, {n_logs:,} logged instants, about "
          f"{human(disk)} of results")

@@ -24,6 +24,7 @@ from jax.flatten_util import ravel_pytree
 
 from ..control.discrete import DiscreteState
 from ..integrate import rk4_step
+from ..pytrees import ensure_registered
 from . import online
 from .config import SimConfig
 from .dynamics import closed_loop, initial_state, measured, true_measurement
@@ -69,6 +70,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     structure whose horizons round to the same compiled horizon share one program; the steps
     taken, and so every result, are those of ``cfg`` with ``t_final = n_live·dt``.
     """
+    ensure_registered()  # (blocks defined before JAX: see ptauv.pytrees)
     dt = cfg.dt
     n_ctrl = cfg.control_every
     n_steps = cfg.n_steps
@@ -241,9 +243,13 @@ def compiled_config(cfg: SimConfig) -> SimConfig:
     """The horizon :func:`run` compiles for ``cfg``: the log count rounded up to a power of two
     (at least :data:`MIN_COMPILED_LOGS`), so runs of one structure whose horizons differ share a
     program (the suite's and a user's compilation cache serve them). Returns ``cfg`` itself
-    when it is already such a horizon. Its passes beyond the run's horizon take no step (see
+    when it is already such a horizon, and when it logs every step (``log_interval == dt``:
+    the one-step inner loop compiles differently inside the conditional and the results would
+    move by an ulp, measured). Its passes beyond the run's horizon take no step (see
     ``n_live`` in :func:`simulate_pure`); what they cost is one logged evaluation each, at most
     as many as the run has logs, and the logs' memory at most doubles."""
+    if cfg.log_every == 1:  # a one-step inner loop fuses differently inside the cond
+        return cfg  # (results would move by an ulp, measured); the pad would cost most here
     n_logs = cfg.n_steps // cfg.log_every + 1
     want = max(MIN_COMPILED_LOGS, 1 << (n_logs - 1).bit_length())
     t_final = (want - 1) * cfg.log_every * cfg.dt
@@ -251,6 +257,13 @@ def compiled_config(cfg: SimConfig) -> SimConfig:
         return cfg
     big = dataclasses.replace(cfg, t_final=t_final)
     return big if big.n_steps == (want - 1) * cfg.log_every else cfg
+
+
+def _traced(*trees: Any) -> bool:
+    """Whether any leaf is a JAX tracer (``run`` called under ``jit``, ``grad``, ``vmap``):
+    then the exact horizon is compiled (the host-side cut cannot see traced values, and a
+    shared program buys nothing inside the caller's own)."""
+    return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(trees))
 
 
 def _cut(logs: Any, n: int, axis: int) -> Any:
@@ -292,7 +305,7 @@ def run(scn: Scenario, cfg: SimConfig | None = None, metrics: online.MetricInput
     are cut to ``cfg``'s instants: the results are those of ``cfg`` bit for bit), so runs of
     one structure whose horizons round to the same one share a compiled program."""
     cfg = cfg or SimConfig()
-    big = compiled_config(cfg)
+    big = cfg if _traced(scn, metrics) else compiled_config(cfg)  # under a transform: exact
     if big is cfg:
         return run_compiled(scn, cfg, metrics, bool(logs), None, None, bool(remat))
     res = run_compiled(scn, big, metrics, bool(logs), None, None, bool(remat),
@@ -328,7 +341,7 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
                                                  for x, ax in zip(leaves, axes)])
     size = int(np.shape(leaves[0])[0])
     cfg = cfg or SimConfig()
-    big = cfg if logs else compiled_config(cfg)  # with logs: exact (their memory × runs)
+    big = cfg if logs or _traced(packed, metrics) else compiled_config(cfg)  # logs: exact
     if big is cfg:
         return _run_batch(packed, cfg, metrics, bool(logs), tuple(axes), size, bool(remat))
     return _run_batch(packed, big, metrics, False, tuple(axes), size, bool(remat),
