@@ -160,7 +160,9 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         xn = advance(scn, c.k, c.X, c.hold, c.vc, meas)
         all_finite = jnp.isfinite(jnp.max(jnp.abs(xn), axis=-1))  # NaN and inf propagate
         ok = all_finite & (jnp.abs(xn[..., pitch]) < pitch_lim)  # η leads the flat state
-        live = c.k < horizon  # the steps after the horizon (last outer pass) change nothing
+        # the steps after the horizon (last outer pass) change nothing; with a compiled horizon
+        # every step taken is live (n_live is a whole number of passes; the cond skips the rest)
+        live = c.k < n_steps if n_live is None else True
         fresh_fail = (c.code == FAIL_NONE) & ~ok & live
         code = jnp.where(fresh_fail, jnp.where(all_finite, FAIL_PITCH, FAIL_NONFINITE), c.code)
         k_fail = jnp.where(fresh_fail, c.k + 1, c.k_fail)
