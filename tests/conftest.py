@@ -22,7 +22,6 @@ if os.environ.get("PTAUV_TEST_PROFILE"):  # where the suite's time goes (tests/_
     pytest_runtest_protocol = _profile.pytest_runtest_protocol
 
 
-
 def _durations() -> dict[str, float]:
     """Seconds per test id from ``tests/durations.tsv`` (the first two columns of a
     ``PTAUV_TEST_PROFILE`` file: ``cut -f1,2 PROFILE > tests/durations.tsv``)."""
@@ -47,10 +46,10 @@ def pytest_collection_modifyitems(config, items):  # noqa: ANN001, ANN201
     test while the other idles. A module's tests stay together (its fixtures are set up once).
     Only the order changes: every collected test runs."""
     known = _durations()
-    cost = {id(it): known.get(it.nodeid, 1.0) for it in items}
+    keyed = [(it.nodeid.split("::")[0], known.get(it.nodeid, 1.0), i, it)
+             for i, it in enumerate(items)]
     total: dict[str, float] = {}
-    for it in items:
-        total[it.nodeid.split("::")[0]] = total.get(it.nodeid.split("::")[0], 0.0) + cost[id(it)]
-    order = {id(it): i for i, it in enumerate(items)}
-    items.sort(key=lambda it: (-total[it.nodeid.split("::")[0]], it.nodeid.split("::")[0],
-                               -cost[id(it)], order[id(it)]))
+    for mod, cost, _, _ in keyed:
+        total[mod] = total.get(mod, 0.0) + cost
+    keyed.sort(key=lambda k: (-total[k[0]], k[0], -k[1], k[2]))
+    items[:] = [k[3] for k in keyed]

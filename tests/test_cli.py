@@ -3,26 +3,12 @@
 import json
 
 import pytest
+from _metrics_entry import check_entry
 from typer.testing import CliRunner
 
 from ptauv.cli import app
 
 runner = CliRunner()
-
-REQUIRED = ["name", "controller", "observer", "aux", "initial_state", "T_c", "bound_s",
-            "settling_time_s", "settling_time_overall_s", "settled_within_bound",
-            "max_abs_tau_commanded", "max_abs_tau_applied", "tau_max", "saturation_fraction",
-            "observer_error_max_after_Tc0", "final_abs_error", "rms_error_after_settling"]
-
-
-def _check_entry(m):
-    for key in REQUIRED:
-        assert key in m, key
-    for key in ("settling_time_s", "max_abs_tau_commanded", "max_abs_tau_applied", "tau_max",
-                "saturation_fraction", "observer_error_max_after_Tc0", "final_abs_error",
-                "rms_error_after_settling"):
-        assert len(m[key]) == 5, key
-    assert isinstance(m["settled_within_bound"], bool)
 
 
 def test_help_everywhere():
@@ -63,7 +49,7 @@ def test_run_end_to_end(tmp_path):
     assert r.exit_code == 0, r.output
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["case"] == "custom" and len(doc["runs"]) == 1
-    _check_entry(doc["runs"][0])
+    check_entry(doc["runs"][0])
     assert (out / "results" / "case1_ic1_tc15.nc").is_file()
     assert (out / "figures" / "case1_ic1_tc15_errors.png").is_file()
 

@@ -65,7 +65,7 @@ def test_thrusters_command_computes_without_jax():
 @pytest.mark.parametrize("jax_first", [False, True])
 def test_blocks_defined_before_jax_are_pytrees_once_it_is_imported(jax_first):
     """A block module imported before JAX defers the pytree registration to JAX's import (the
-    hook in ptauv.blocks); either order gives a registered pytree whose leaves are its
+    hook in ptauv.pytrees); either order gives a registered pytree whose leaves are its
     parameters, that jit and vmap accept."""
     code = f"""
         import sys
@@ -160,4 +160,3 @@ def test_blocks_are_registered_where_ptauv_meets_jax_even_if_the_hook_was_bypass
     r = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
                        text=True)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
-

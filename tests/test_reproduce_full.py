@@ -10,24 +10,10 @@ import json
 
 import numpy as np
 import pytest
+from _metrics_entry import check_entry
 from typer.testing import CliRunner
 
 from ptauv.cli import app
-
-REQUIRED = ["name", "controller", "observer", "aux", "initial_state", "T_c", "bound_s",
-            "settling_time_s", "settling_time_overall_s", "settled_within_bound",
-            "max_abs_tau_commanded", "max_abs_tau_applied", "tau_max", "saturation_fraction",
-            "observer_error_max_after_Tc0", "final_abs_error", "rms_error_after_settling"]
-
-
-def _check_entry(m):
-    for key in REQUIRED:
-        assert key in m, key
-    for key in ("settling_time_s", "max_abs_tau_commanded", "max_abs_tau_applied", "tau_max",
-                "saturation_fraction", "observer_error_max_after_Tc0", "final_abs_error",
-                "rms_error_after_settling"):
-        assert len(m[key]) == 5, key
-    assert isinstance(m["settled_within_bound"], bool)
 
 
 def _case1_claims(doc, out):
@@ -35,7 +21,7 @@ def _case1_claims(doc, out):
     assert {"case1_ic1_tc15", "case1_ic1_tc15_levant", "case1_ic1_tc15_ptsmo"} <= set(runs)
     assert {m["observer"] for m in doc["runs"]} >= {"paper (oracle)", "levant", "ptsmo"}
     for name, m in runs.items():
-        _check_entry(m)
+        check_entry(m)
         assert m["t_final"] == 100.0 and m["dt"] == 1e-3
         assert m["settled_within_bound"], name  # every run settles inside its T_c
         tau_max = np.array(m["tau_max"])
@@ -66,7 +52,7 @@ def _case1_claims(doc, out):
 def _case2_claims(doc, out):
     runs = {m["name"]: m for m in doc["runs"]}
     for m in runs.values():
-        _check_entry(m)
+        check_entry(m)
         assert len(m["chattering_index"]["first_5s"]) == 5
         assert m["residual_bound_theorem4"]["paper_value"] == 0.038
         assert np.all(np.array(m["max_abs_tau_applied"]) <= np.array(m["tau_max"]) * (1 + 1e-12))
