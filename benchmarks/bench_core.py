@@ -103,6 +103,8 @@ def main() -> None:
     ap.add_argument("--batch-horizon", type=float, default=2.0, help="simulated seconds per run")
     ap.add_argument("--single-horizon", type=float, default=100.0)
     ap.add_argument("--skip-compile", action="store_true")
+    ap.add_argument("--precisions", default="float64,float32",
+                    help="the Case 1 batches' loop precisions (SimConfig.precision)")
     ap.add_argument("--case1", action=argparse.BooleanOptionalAction, default=True,
                     help="also time the Case 1 closed loop (sliding mode + oracle observer)")
     args = ap.parse_args()
@@ -179,13 +181,16 @@ def main() -> None:
             for label, kw in (("logged", {}), ("metrics only", {"metrics": mi, "logs": False}),
                               ("metrics only, shared leaves",
                                {"metrics": mi, "logs": False, "share": True})):
-                f = lambda b=batch, kw=kw: jax.block_until_ready(ptauv.run_batch(b, cfg_b, **kw))
-                f()
-                el = _timeit(f, repeat=2)
-                rate = n * cfg_b.n_steps / el
-                ratio = "" if c_us is None else f" = {rate * c_us * 1e-6:.2f}x the C's steps/s"
-                print(f"Case 1 closed loop, batch {n:5d} ({label}): {rate:,.0f} run-steps/s "
-                      f"({1e6 / rate:.2f} us per run-step){ratio}")
+                for prec in args.precisions.split(","):  # float64 and float32 side by side
+                    cfg_p = dataclasses.replace(cfg_b, precision=prec)
+                    f = lambda b=batch, kw=kw, c=cfg_p: jax.block_until_ready(
+                        ptauv.run_batch(b, c, **kw))
+                    f()
+                    el = _timeit(f, repeat=2)
+                    rate = n * cfg_p.n_steps / el
+                    ratio = "" if c_us is None else f" = {rate * c_us * 1e-6:.2f}x the C's steps/s"
+                    print(f"Case 1 closed loop, batch {n:5d} ({label}, {prec}): {rate:,.0f} "
+                          f"run-steps/s ({1e6 / rate:.2f} us per run-step){ratio}")
 
 
 if __name__ == "__main__":

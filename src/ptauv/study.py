@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import AfterValidator, Field, ValidationError, create_model, model_validator
@@ -30,6 +30,15 @@ from .schema import Strict
 from .sim.scenario import Scenario, study_tables
 
 Fin = Annotated[float, Field(allow_inf_nan=False)]
+Precision = Literal["float64", "float32"]
+"""The loop's floating-point types (:mod:`ptauv.sim.precision`)."""
+
+
+def precision_field() -> Any:
+    """The ``precision`` key of the study files that may run the float32 loop (sweep,
+    compare): absent = the base scenario's ``[simulation] precision``."""
+    return Field(None, description="the loop's floating-point type, overriding the base "
+                 "scenario's [simulation] precision (float32: docs/precision.md)")
 
 
 class StudyHeader(Strict):
@@ -127,6 +136,8 @@ def with_horizon(base: ScenarioSpec, spec: StudyHeader, source: str, what: str,
     changes: dict[str, Any] = {"log_interval": spec.log_interval}
     if spec.t_final is not None:
         changes["t_final"] = spec.t_final
+    if getattr(spec, "precision", None) is not None:
+        changes["precision"] = spec.precision
     try:
         return base.with_config(**changes)
     except ValueError as exc:

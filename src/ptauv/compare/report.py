@@ -235,6 +235,10 @@ def write_outputs(cmp: Any, table: pd.DataFrame, out: Path, figures: bool = True
         L.append(f"| {s.label} | {s.runs} | {spec.observer.kind} | "
                  f"{'continuous' if cp is None else f'{cp:g}'} | {spec.config.t_final:g} | "
                  f"{spec.description} |")
+    if any(s.sweep.cells[0].spec.config.precision == "float32" for s in cmp.scenarios):
+        L.append("\nThe loop ran in **float32** (docs/precision.md): verdicts and settling "
+                 "times as float64's to one log interval in the measured studies; the error "
+                 "floor, chattering and observer error after settling are precision-dependent.")
     L.append("\n## Results\n")
     L.append(md + _legend())
     L.append("## Ranking per metric\n")

@@ -41,7 +41,14 @@ from ..scenario import (
     validate,
 )
 from ..schema import Strict
-from ..study import StudyHeader, format_errors, load_file_plugins, read_spec_file
+from ..study import (
+    Precision,
+    StudyHeader,
+    format_errors,
+    load_file_plugins,
+    precision_field,
+    read_spec_file,
+)
 from ..sweep.sampling import Cell, Sweep, check_sweep
 from ..sweep.spec import SweepError, SweepFile, any_draws, sample_section
 
@@ -58,6 +65,7 @@ class CompareFile(StudyHeader):
 
     name: str = Field("compare", min_length=1, pattern=NAME_PATTERN)
     chunk_size: int = Field(100, ge=1, le=100_000)
+    precision: Precision | None = precision_field()
     log_interval: float = Field(0.01, gt=0, allow_inf_nan=False,
                                 description="metrics/trajectory sampling [s]")
     common: dict[str, Any] = Field({}, description="scenario tables applied to every scenario")
@@ -212,6 +220,8 @@ def compare_from_dict(raw: dict[str, Any], source: str = "<dict>",
         simulation["log_interval"] = spec.log_interval
         if spec.t_final is not None:
             simulation["t_final"] = spec.t_final
+        if spec.precision is not None:
+            simulation["precision"] = spec.precision
         try:
             scn_spec = parse_scenario({**data, "simulation": simulation},
                                       f"{source}: scenarios.{s_label}", where,
@@ -237,6 +247,7 @@ def compare_from_dict(raw: dict[str, Any], source: str = "<dict>",
                 name=f"{spec.name}-{s_label}", description=spec.description, base=s_label,
                 runs=meta.runs, seed=spec.seed, chunk_size=spec.chunk_size,
                 log_interval=spec.log_interval, t_final=spec.t_final, sample=meta.sample,
+                precision=spec.precision,
                 trajectories=[f"c{i:02d}-s000000" for i in range(len(cells))]
                 if nominal and spec.trajectories else [])
         except ValidationError as exc:

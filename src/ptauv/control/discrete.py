@@ -163,7 +163,7 @@ class DiscreteController:
         y = jnp.asarray(measurement)
         n = y.shape[-1] // 2
         ref = self.model.lift_reference(tuple(jnp.asarray(r) for r in reference), None)
-        return from_state(jnp.asarray(t, dtype=jnp.float64), y[:n], y[n:], ref)
+        return from_state(jnp.asarray(t, dtype=float), y[:n], y[n:], ref)
 
     def init(self, measurement: Array, reference: Any, t: Array | float = 0.0) -> DiscreteState:
         """The state at the first sample t (default 0 s)."""

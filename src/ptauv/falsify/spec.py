@@ -195,6 +195,10 @@ def falsify_from_dict(raw: dict[str, Any], source: str = "<dict>",
     if window >= cfg.t_final:
         errors.append(f"  objective.window_start = {window:g}: must be below the horizon "
                       f"t_final = {cfg.t_final:g} s (nothing would be scored)")
+    if cfg.precision == "float32":
+        errors.append("  base: [simulation] precision = 'float32': the falsifier differentiates "
+                      "through the loop, which it runs in float64 only (sweep and compare run "
+                      "float32)")
     if scn.thrusters is not None:
         errors.append("  base: scenarios with [thrusters] are not searched yet (the "
                       "allocator's active-set loop has no reverse-mode derivative)")

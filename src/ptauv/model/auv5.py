@@ -14,6 +14,8 @@ from typing import Any, NamedTuple
 import jax.numpy as jnp
 from jax import Array
 
+from . import trig as _trig
+
 
 class Trig(NamedTuple):
     """sin/cos of pitch θ and yaw ψ, computed once per evaluation and shared."""
@@ -26,7 +28,8 @@ class Trig(NamedTuple):
 
 def trig(eta: Array) -> Trig:
     """Return :class:`Trig` for η (only θ = η[3] and ψ = η[4] are used)."""
-    return Trig(jnp.sin(eta[3]), jnp.cos(eta[3]), jnp.sin(eta[4]), jnp.cos(eta[4]))
+    (sth, cth), (sps, cps) = _trig.sincos(eta[3]), _trig.sincos(eta[4])
+    return Trig(sth, cth, sps, cps)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -136,4 +139,4 @@ def potential_energy(p: Any, eta: Array) -> Array:
 
     So the total energy E = ½νᵀMν + U obeys Ė = −νᵀ D(ν) ν + νᵀ τ (C is skew-symmetric).
     """
-    return p.z_B * p.B * jnp.cos(eta[3]) - (p.W - p.B) * eta[2]
+    return p.z_B * p.B * _trig.cos(eta[3]) - (p.W - p.B) * eta[2]

@@ -64,7 +64,7 @@ class OceanCurrent:
 
     def initial(self) -> Array:
         """V_c at t = 0 [m/s]: the mean."""
-        return jnp.asarray(self.velocity, dtype=jnp.float64)
+        return jnp.asarray(self.velocity, dtype=float)
 
     def advance(self, v: Array, k: Array, dt: float) -> Array:
         """V_c after step k (exact discrete Ornstein–Uhlenbeck update; constant: unchanged)."""

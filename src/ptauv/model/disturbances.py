@@ -16,6 +16,7 @@ from jax import Array
 from ..blocks import Param, param, pytree_block, to_plain
 from ..frames import FORCE_UNITS
 from ..registry import register
+from . import trig as _trig
 
 
 class Disturbance(abc.ABC):
@@ -78,13 +79,13 @@ class SinusoidalDisturbance(Disturbance):
         return cls(amplitude=z, omega=z, phase=z, offset=z)
 
     def __call__(self, t: Array) -> Array:
-        return self.offset + self.amplitude * jnp.sin(self.omega * t + self.phase)
+        return self.offset + self.amplitude * _trig.sin(self.omega * t + self.phase)
 
     def scaled(self, s: Any) -> SinusoidalDisturbance:
         """The amplitude multiplied by ``s`` (``s`` of shape (n,) scales a batch of n)."""
         import dataclasses
 
-        amp = jnp.asarray(self.amplitude) * jnp.asarray(s, dtype=jnp.float64)[..., None]
+        amp = jnp.asarray(self.amplitude) * jnp.asarray(s, dtype=float)[..., None]
         return dataclasses.replace(self, amplitude=amp)
 
     def amplitudes(self) -> Any:

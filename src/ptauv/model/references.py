@@ -17,6 +17,7 @@ from jax import Array
 from ..blocks import option, param, pytree_block, to_plain
 from ..frames import ETA_UNITS, NU_UNITS
 from ..registry import register
+from . import trig as _trig
 
 RefSample = tuple[Array, Array, Array]
 _HALF_PI = math.pi / 2
@@ -58,7 +59,7 @@ class Spiral(Reference):
 
     def __call__(self, t: Array) -> RefSample:
         R, w = self.radius, self.omega
-        s, c = jnp.sin(w * t), jnp.cos(w * t)
+        s, c = _trig.sincos(w * t)
         z = jnp.zeros_like(s)
         eta = jnp.stack([self.cx + R * s, self.cy + R * c, self.z0 + self.climb * t,
                          z + self.pitch, z + self.yaw])
@@ -88,7 +89,7 @@ class Circle(Reference):
 
     def __call__(self, t: Array) -> RefSample:
         R, w = self.radius, self.omega
-        s, c = jnp.sin(w * t), jnp.cos(w * t)
+        s, c = _trig.sincos(w * t)
         z = jnp.zeros_like(s)
         if self.yaw_tangent:
             psi, dpsi = self.yaw - w * t, z - w

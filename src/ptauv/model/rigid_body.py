@@ -28,6 +28,7 @@ from ..frames import BODY6_NAMES as BODY6
 from ..frames import DOF6_NAMES as DOF6
 from ..frames import ETA6_UNITS, FORCE6_UNITS, NU6_UNITS
 from ..registry import register
+from . import trig as _trig
 from .vehicle import Vehicle
 
 _UPPER = [(i, j) for i in range(6) for j in range(i + 1, 6)]
@@ -52,8 +53,8 @@ def mv(A: Array, x: Array) -> Array:
 
 
 def trig6(eta: Array) -> Trig6:
-    return Trig6(jnp.sin(eta[3]), jnp.cos(eta[3]), jnp.sin(eta[4]), jnp.cos(eta[4]),
-                 jnp.sin(eta[5]), jnp.cos(eta[5]))
+    (sph, cph), (sth, cth), (sps, cps) = (_trig.sincos(eta[i]) for i in (3, 4, 5))
+    return Trig6(sph, cph, sth, cth, sps, cps)
 
 
 def rotation(tr: Trig6) -> Array:

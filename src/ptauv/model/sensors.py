@@ -149,7 +149,7 @@ class SensorSet:
         sig, bias = self.sigma(names), self.bias(names)
         out = true
         for c_key, c, (a, b) in self._enabled(names):
-            n = jnp.maximum(jnp.round(1.0 / (jnp.asarray(c.rate) * dt)), 1.0).astype(jnp.int64)
+            n = jnp.maximum(jnp.round(1.0 / (jnp.asarray(c.rate) * dt)), 1.0).astype(int)
             due = (k % n) == 0
             w = jax.random.normal(jax.random.fold_in(jax.random.fold_in(key, c_key), k // n),
                                   (b - a,), dtype=true.dtype)

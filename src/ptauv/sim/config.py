@@ -27,6 +27,9 @@ class SimConfig:
                                  "control period late (computation delay)")
     pitch_limit_deg: float = param(85.0, units="deg", doc="|θ| at which a run is stopped", gt=0,
                                    lt=90, why="J(η) is singular at |θ| = 90°")
+    precision: str = option("float64", choices=("float64", "float32"), doc="the loop's "
+                            "floating-point type: float32 is a faster mode for studies, its "
+                            "effect on the results measured in docs/precision.md")
 
     def _validate(self) -> None:
         self._whole("t_final", self.t_final, self.dt)
@@ -39,6 +42,10 @@ class SimConfig:
         elif self.control_delay:
             raise ParameterError("control_delay", True, "false without control_period",
                                  "the delay is one control period")
+        if self.precision == "float32" and self.n_steps > 2 ** 24:
+            raise ParameterError("t_final", self.t_final, f"at most 2^24 steps of dt = "
+                                 f"{self.dt} s ({2 ** 24 * self.dt:g} s) with precision = "
+                                 "'float32'", "time k·dt is exact in float32 up to k = 2^24")
 
     @staticmethod
     def _whole(name: str, value: float, dt: float) -> int:

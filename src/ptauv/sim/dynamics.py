@@ -58,12 +58,12 @@ def _signals(t: Array, eta: Array, nu: Array, tr: Any, ref: Any) -> Signals:
 
 def initial_state(scn: Scenario) -> LoopState:
     """Closed-loop state at t = 0: plant, controller and observer parts."""
-    eta = jnp.asarray(scn.eta0, dtype=jnp.float64)
-    nu = jnp.asarray(scn.nu0, dtype=jnp.float64)
+    eta = jnp.asarray(scn.eta0, dtype=float)
+    nu = jnp.asarray(scn.nu0, dtype=float)
     sig = signals(scn, jnp.asarray(0.0), eta, nu)
     model = scn.control_model()
     th = scn.thrusters
-    thr = jnp.zeros(th.n, dtype=jnp.float64) if th is not None and th.dynamics else ()
+    thr = jnp.zeros(th.n, dtype=float) if th is not None and th.dynamics else ()
     return LoopState(eta, nu, scn.controller.init_state(sig, model),
                      scn.observer.init_state(sig, model), thr)
 

@@ -25,7 +25,7 @@ from jax.flatten_util import ravel_pytree
 from ..control.discrete import DiscreteState
 from ..integrate import rk4_step
 from ..pytrees import ensure_registered
-from . import online
+from . import online, precision
 from .config import SimConfig
 from .dynamics import closed_loop, initial_state, measured, true_measurement
 from .sampled import discrete_controller
@@ -71,6 +71,9 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     taken, and so every result, are those of ``cfg`` with ``t_final = n_live·dt``.
     """
     ensure_registered()  # (blocks defined before JAX: see ptauv.pytrees)
+    if precision.reduced(cfg) and jax.dtypes.canonicalize_dtype(np.float64) == np.float64:
+        raise ValueError("precision = 'float32': call run()/run_batch() (they trace the loop "
+                         "with JAX's 64-bit types off); simulate_pure runs float64 only")
     dt = cfg.dt
     n_ctrl = cfg.control_every
     n_steps = cfg.n_steps
@@ -210,10 +213,10 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
                              lambda c_: c_._replace(k=c_.k + cfg.log_every), c)
         return (c, acc), (log if keep_logs else {})
 
-    zero_i = jnp.zeros(lead, dtype=jnp.int64)
+    zero_i = jnp.zeros(lead, dtype=int)
     vc0 = per_run(lambda s_: s_.current.initial())(scn) if has_current else ()
     meas0 = jnp.zeros((*lead, 2 * n_dof)) if has_sensors else ()
-    k0 = jnp.asarray(0, dtype=jnp.int64)
+    k0 = jnp.asarray(0, dtype=int)
     hold0: Any = jnp.zeros((*lead, n_dof))
     if sampled:  # the first sample at t = 0: its measurement, init() and step()
         if has_sensors:
@@ -256,6 +259,8 @@ def compiled_config(cfg: SimConfig) -> SimConfig:
     want = max(MIN_COMPILED_LOGS, 1 << (n_logs - 1).bit_length())
     t_final = (want - 1) * cfg.log_every * cfg.dt
     if want == n_logs or t_final > 1e6:  # (SimConfig's largest horizon)
+        return cfg
+    if precision.reduced(cfg) and (want - 1) * cfg.log_every > precision.FLOAT32_MAX_STEPS:
         return cfg
     big = dataclasses.replace(cfg, t_final=t_final)
     return big if big.n_steps == (want - 1) * cfg.log_every else cfg
@@ -307,12 +312,18 @@ def run(scn: Scenario, cfg: SimConfig | None = None, metrics: online.MetricInput
     are cut to ``cfg``'s instants: the results are those of ``cfg`` bit for bit), so runs of
     one structure whose horizons round to the same one share a compiled program."""
     cfg = cfg or SimConfig()
-    big = cfg if _traced(scn, metrics) else compiled_config(cfg)  # under a transform: exact
-    if big is cfg:
-        return run_compiled(scn, cfg, metrics, bool(logs), None, None, bool(remat))
-    res = run_compiled(scn, big, metrics, bool(logs), None, None, bool(remat),
-                       jnp.asarray(cfg.n_steps, dtype=jnp.int64))
-    return res._replace(logs=_cut(res.logs, cfg.n_steps // cfg.log_every + 1, 0))
+    traced = _traced(scn, metrics)
+    precision.check_untraced(traced, cfg)
+    scn, metrics = precision.prepare(scn, cfg), precision.prepare(metrics, cfg)
+    big = cfg if traced else compiled_config(cfg)  # under a transform: exact
+    with precision.loop_precision(cfg):
+        if big is cfg:
+            res = run_compiled(scn, cfg, metrics, bool(logs), None, None, bool(remat))
+        else:
+            res = run_compiled(scn, big, metrics, bool(logs), None, None, bool(remat),
+                               jnp.asarray(cfg.n_steps, dtype=int))
+            res = res._replace(logs=_cut(res.logs, cfg.n_steps // cfg.log_every + 1, 0))
+    return precision.widen(res, cfg)
 
 
 def run_batch(batch: Scenario, cfg: SimConfig | None = None,
@@ -334,6 +345,8 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
     same expressions round differently, and the sliding-mode loop amplifies that; see
     ``docs/decisions.md``). ``axes`` sets the pattern directly (one compiled program each);
     ``remat`` as in :func:`run`."""
+    cfg = cfg or SimConfig()
+    batch, metrics = precision.prepare(batch, cfg), precision.prepare(metrics, cfg)
     leaves, tdef = jax.tree_util.tree_flatten(batch)
     if axes is None:
         axes = batch_axes(batch) if share else (0,) * len(leaves)
@@ -342,9 +355,13 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
     packed = jax.tree_util.tree_unflatten(tdef, [np.asarray(x)[0] if ax is None else x
                                                  for x, ax in zip(leaves, axes)])
     size = int(np.shape(leaves[0])[0])
-    cfg = cfg or SimConfig()
-    big = cfg if logs or _traced(packed, metrics) else compiled_config(cfg)  # logs: exact
-    if big is cfg:
-        return _run_batch(packed, cfg, metrics, bool(logs), tuple(axes), size, bool(remat))
-    return _run_batch(packed, big, metrics, False, tuple(axes), size, bool(remat),
-                      jnp.asarray(cfg.n_steps, dtype=jnp.int64))
+    traced = _traced(packed, metrics)
+    precision.check_untraced(traced, cfg)
+    big = cfg if logs or traced else compiled_config(cfg)  # logs: exact
+    with precision.loop_precision(cfg):
+        if big is cfg:
+            res = _run_batch(packed, cfg, metrics, bool(logs), tuple(axes), size, bool(remat))
+        else:
+            res = _run_batch(packed, big, metrics, False, tuple(axes), size, bool(remat),
+                             jnp.asarray(cfg.n_steps, dtype=int))
+    return precision.widen(res, cfg)

@@ -96,17 +96,17 @@ def metric_inputs(scns: Any, tol: Any = DEFAULT_TOL) -> MetricInputs:
         obs_t0=jnp.asarray([float(scn.observer.error_window_start()) for scn in scns]))
 
 
-def init(n: int = 5, dtype: Any = jnp.float64, n_thr: int = 0) -> Accumulators:
+def init(n: int = 5, dtype: Any = float, n_thr: int = 0) -> Accumulators:
     """Accumulators before the first sample (``n``: the vehicle's DOFs; ``n_thr``: its
     thrusters, 0 without a thruster layer)."""
     z = jnp.zeros(n, dtype)
     nan = jnp.full(n, jnp.nan, dtype)
-    zi = jnp.zeros(n, jnp.int64)
+    zi = jnp.zeros(n, int)
     z2 = jnp.zeros(2, dtype)
-    return Accumulators(jnp.asarray(0, jnp.int64), zi - 1, z, zi, nan, nan, zi, nan,
+    return Accumulators(jnp.asarray(0, int), zi - 1, z, zi, nan, nan, zi, nan,
                         jnp.full(n, -jnp.inf, dtype), zi, z, z, z, jnp.asarray(0.0, dtype),
-                        z, z, z, jnp.asarray(0, jnp.int64), z, z, z, z2, z2, z, z, z, z,
-                        (jnp.full(n_thr, jnp.nan, dtype), jnp.asarray(0, jnp.int64))
+                        z, z, z, jnp.asarray(0, int), z, z, z, z2, z2, z, z, z, z,
+                        (jnp.full(n_thr, jnp.nan, dtype), jnp.asarray(0, int))
                         if n_thr else ())
 
 

@@ -53,7 +53,10 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path) -> Path:
     L.append(f"{len(table)} runs ({len(sweep.cells)} grid cell(s) × {sweep.spec.runs} samples, "
              f"seed {sweep.spec.seed}) of base `{sweep.spec.base}`; horizon "
              f"{sweep.base.config.t_final:g} s, dt {sweep.base.config.dt} s, "
-             f"metrics on a {sweep.spec.log_interval} s grid (settling-time resolution). "
+             + ("**float32 loop** (docs/precision.md: settling times within one log interval "
+                "of float64's, error floors and chattering precision-dependent), "
+                if sweep.base.config.precision == "float32" else "")
+             + f"metrics on a {sweep.spec.log_interval} s grid (settling-time resolution). "
              f"Diverged or stopped runs: {int((~ok).sum())}.\n")
     L.append("## Fraction of runs within the predefined bound\n")
     L.append("| cell | runs | within bound (overall) | " +

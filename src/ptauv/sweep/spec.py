@@ -27,7 +27,7 @@ from ..blocks import ParameterError
 from ..scenario import ScenarioError, ScenarioSpec, validate
 from ..schema import Strict
 from ..sim.scenario import Scenario, check_initial_pitch
-from ..study import BasedStudy, Fin, format_errors, ranges_model
+from ..study import BasedStudy, Fin, Precision, format_errors, precision_field, ranges_model
 
 RUN_ID_PATTERN = r"^c\d{2,}-s\d{6,}$"
 
@@ -91,6 +91,7 @@ class SweepFile(BasedStudy):
     name: str = Field("sweep", min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
     runs: int = Field(100, ge=1, le=10_000_000, description="random runs per grid cell")
     chunk_size: int = Field(200, ge=1, le=100_000)
+    precision: Precision | None = precision_field()
     trajectories: list[Annotated[str, Field(pattern=RUN_ID_PATTERN)]] = Field(
         [], description="run ids (cNN-sNNNNNN) whose trajectories are saved")
     sample: dict[str, Any] = {}

@@ -128,6 +128,10 @@ def tune_from_dict(raw: dict[str, Any], source: str = "<dict>",
     ctrl = sweep.base.scenario.controller
     obs = sweep.base.scenario.observer
     errors = []
+    if sweep.base.config.precision == "float32":
+        errors.append("  base: [simulation] precision = 'float32': the tuner differentiates "
+                      "through the loop, which it runs in float64 only (sweep and compare run "
+                      "float32)")
     allowed = tuple(tunable(ctrl, obs))
     if not allowed:
         errors.append(f"  base: controller kind = {ctrl.kind!r} cannot be tuned: it declares no "

@@ -1,0 +1,129 @@
+"""The float32 loop (issue 23, ``SimConfig(precision="float32")``, ``docs/precision.md``): the
+program holds no float64 operation, integer parameters stay exact, results come back as float64
+close to the float64 run's, and the modes that cannot run it refuse clearly."""
+
+import dataclasses
+
+import jax
+import numpy as np
+import pytest
+
+import ptauv
+from ptauv.blocks import ParameterError, stack
+from ptauv.scenario import ScenarioError, parse_scenario
+from ptauv.sim import engine, online, precision
+from ptauv.sim.results import simulate
+
+F32 = ptauv.SimConfig(t_final=2.0, precision="float32")
+
+
+def test_the_float32_program_has_no_float64_operation():
+    """The issue: 'the compiled program is checked for leftover float64 operations'. The Case 1
+    batch with online metrics (the sweep's program), lowered as run_batch lowers it."""
+    scn = ptauv.Scenario()
+    batch = precision.prepare(stack([scn, scn]), F32)
+    mi = precision.prepare(online.metric_inputs([scn, scn], (0.01,) * 5), F32)
+    axes = (0,) * len(jax.tree_util.tree_leaves(batch))
+    with precision.loop_precision(F32):
+        text = engine._run_batch.lower(batch, F32, mi, False, axes, 2, False).as_text()
+    assert "f32" in text
+    assert "f64" not in text and "i64" not in text
+
+
+def test_float32_case1_is_close_to_float64_and_comes_back_as_float64():
+    scn = ptauv.Scenario()
+    cfg64 = dataclasses.replace(F32, precision="float64")
+    a, b = ptauv.run(scn, cfg64), ptauv.run(scn, F32)
+    assert b.logs["eta"].dtype == np.float64 and b.final.nu.dtype == np.float64
+    assert b.fail_code.dtype == np.int64 and int(b.fail_code) == 0
+    d = np.max(np.abs(np.asarray(a.logs["eta"]) - np.asarray(b.logs["eta"])))
+    assert 0 < d < 1e-4  # it did run in float32 (not bit-equal), and stays close
+    # the values are float32 numbers widened: rounding them to float32 changes nothing
+    eta = np.asarray(b.logs["eta"])
+    np.testing.assert_array_equal(eta.astype(np.float32).astype(np.float64), eta)
+
+
+STILL = {"base": "case1_ic1_tc15_levant", "controller": {"kind": "none"},
+         "observer": {"kind": "none"}, "disturbance": {"kind": "none"},
+         "actuator": {"fault": {"k": [0.0] * 5, "tau_a": [0.0] * 5}},
+         "vehicle": {"z_B": 0.0},
+         "simulation": {"t_final": 0.5, "log_interval": 0.01, "precision": "float32"}}
+
+
+def test_noise_seeds_above_2_to_24_stay_exact_in_float32():
+    """Seeds 2³² − 1 and 2³² − 2 round to the same float32 number (2³²): kept as uint32 they
+    draw different noise."""
+    top = 2 ** 32 - 1
+    spec = parse_scenario({**STILL, "sensors": {"position_sigma": [0.3, 0.1], "seed": top}})
+    assert precision.prepare(spec.scenario, spec.config).sensors.seed == np.uint32(top)
+    other = parse_scenario({**STILL, "sensors": {"position_sigma": [0.3, 0.1], "seed": top - 1}})
+    a, b = simulate(spec.scenario, spec.config), simulate(other.scenario, other.config)
+    assert np.max(np.abs(a["eta_meas"].values - b["eta_meas"].values)) > 1e-3
+
+
+def test_precision_is_validated_by_name():
+    with pytest.raises(ParameterError, match="precision.*float64.*float32"):
+        ptauv.SimConfig(precision="float16")
+    with pytest.raises(ParameterError, match="t_final.*2\\^24 steps"):
+        ptauv.SimConfig(t_final=2e4, precision="float32")  # 2e7 steps of 1 ms
+    ptauv.SimConfig(t_final=2e4)  # float64 takes it
+    with pytest.raises(ScenarioError, match="precision"):
+        parse_scenario({"simulation": {"precision": "double"}})
+
+
+def test_float32_refuses_to_run_inside_a_transform():
+    scn = ptauv.Scenario()
+    with pytest.raises(ValueError, match="outside.*jax.jit"):
+        jax.jit(lambda s: ptauv.run(s, F32, logs=False).final.eta)(scn)
+    with pytest.raises(ValueError, match="simulate_pure runs float64 only"):
+        engine.simulate_pure(scn, F32)
+
+
+def test_study_files_take_precision_and_the_gradient_tools_refuse_it(tmp_path):
+    from ptauv.falsify.spec import FalsifyError, falsify_from_dict
+    from ptauv.sweep.sampling import SweepError, sweep_from_dict
+    from ptauv.tune.spec import TuneError, tune_from_dict
+
+    sw = sweep_from_dict({"base": "case1_ic1_tc15", "runs": 2, "precision": "float32"})
+    assert sw.base.config.precision == "float32"
+    assert sweep_from_dict({"base": "case1_ic1_tc15", "runs": 2}).base.config.precision \
+        == "float64"
+    with pytest.raises(SweepError, match="precision"):
+        sweep_from_dict({"base": "case1_ic1_tc15", "runs": 2, "precision": "float16"})
+    base = tmp_path / "b32.toml"
+    base.write_text('name = "b32"\nbase = "case1_ic1_tc15_levant"\n'
+                    '[simulation]\nprecision = "float32"\n')
+    assert sweep_from_dict({"base": str(base), "runs": 2}).base.config.precision == "float32"
+    with pytest.raises(TuneError, match="precision = 'float32'"):
+        tune_from_dict({"base": str(base), "t_final": 3.0, "train": 2, "held_out": 1}, "t.toml")
+    with pytest.raises(FalsifyError, match="precision = 'float32'"):
+        falsify_from_dict({"base": str(base), "t_final": 3.0, "batch": 2,
+                           "search": {"initial": {"eta0": {"low": [0.3, 1.3, -0.1, 0.1, 0.2],
+                                                          "high": [0.7, 1.7, 0.0, 0.25, 0.5]}}},
+                           "objective": {"window_start": 1.0}}, "f.toml")
+
+
+def test_float32_sin_cos_polynomial_error_against_numpy():
+    """ptauv.model.trig's float32 sin/cos against NumPy's float64 values: within 3 float32 ulp
+    (of the result) on |x| ≤ 100 rad, absolute error ≤ 1e-7 on |x| ≤ 3e4 rad; the float64
+    path is XLA's own sin/cos (bit for bit)."""
+    import jax.numpy as jnp
+
+    from ptauv.model import trig
+
+    rng = np.random.default_rng(5)
+    f = jax.jit(trig.sincos)
+    for hi, max_ulp in ((np.pi / 4, 2.0), (4.0, 3.0), (100.0, 3.0), (3e4, None)):
+        x = np.concatenate([rng.uniform(-hi, hi, 200_000), [0.0, -0.0, hi, -hi]])
+        x = x.astype(np.float32)
+        with jax.enable_x64(False):
+            s, c = (np.asarray(v, np.float64) for v in f(jnp.asarray(x)))
+        for got, ref in ((s, np.sin(x.astype(np.float64))), (c, np.cos(x.astype(np.float64)))):
+            assert np.max(np.abs(got - ref)) <= 1e-7
+            if max_ulp is not None:
+                ulp = np.spacing(np.abs(ref).astype(np.float32)).astype(np.float64)
+                assert np.max(np.abs(got - ref) / ulp) <= max_ulp
+    x64 = rng.uniform(-50, 50, 1000)
+    s64, c64 = f(jnp.asarray(x64))
+    np.testing.assert_array_equal(np.asarray(s64), np.asarray(jax.jit(jnp.sin)(x64)))
+    np.testing.assert_array_equal(np.asarray(c64), np.asarray(jax.jit(jnp.cos)(x64)))
