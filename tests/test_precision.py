@@ -69,6 +69,20 @@ def test_precision_is_validated_by_name():
     ptauv.SimConfig(t_final=2e4)  # float64 takes it
     with pytest.raises(ScenarioError, match="precision"):
         parse_scenario({"simulation": {"precision": "double"}})
+    with pytest.raises(ScenarioError, match="simulation.precision.*float64 with \\[thrusters\\]"):
+        parse_scenario({"base": "bluerov2_heavy", "simulation": {"precision": "float32"}})
+    rov = parse_scenario({"base": "bluerov2_heavy"}).scenario
+    with pytest.raises(ValueError, match="float64 with \\[thrusters\\]"):
+        ptauv.run(rov, F32)
+    # sampled control: the observers measured to keep their verdicts in float32 only
+    sampled = {"base": "case1_ic1_tc15_levant",
+               "simulation": {"precision": "float32", "control_period": 0.02}}
+    with pytest.raises(ScenarioError,
+                       match="observer.kind = 'levant' under sampled.*ndo or none.*55 of 100"):
+        parse_scenario(sampled)
+    ok = parse_scenario({**sampled, "observer": {"kind": "ndo"}})
+    assert ok.config.precision == "float32" and ok.config.control_period == 0.02
+    parse_scenario({**sampled, "simulation": {"precision": "float32"}})  # continuous: allowed
 
 
 def test_float32_refuses_to_run_inside_a_transform():

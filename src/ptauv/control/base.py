@@ -152,10 +152,15 @@ class Observer(_Tunable, abc.ABC):
     An *oracle* observer (``oracle = True``) needs the true f_l: the simulator adds f_l to its
     :meth:`estimate`, solves the resulting algebraic loop and passes the true f_l to
     :meth:`state_derivative`; it cannot run on a vehicle (no sampled control, no model error,
-    no current, no thrusters: :func:`require_implementable`)."""
+    no current, no thrusters: :func:`require_implementable`).
+
+    ``float32_sampled``: whether the float32 loop may run this observer under sampled control
+    (``docs/precision.md``: measured for each shipped observer; the sliding-mode-type
+    differentiators changed PT backstepping verdicts in float32, so the default is no)."""
 
     kind: ClassVar[str]
     oracle: ClassVar[bool] = False
+    float32_sampled: ClassVar[bool] = False
     file_inputs: ClassVar[Mapping[str, Param]] = {}
 
     @abc.abstractmethod

@@ -20,7 +20,9 @@ from .state import LoopState
 ORACLE_MAX_ITERATIONS = 40
 ORACLE_TOLERANCE = 1e-12
 """The loop τ ← command(F_known + f_l(sat τ)) stops when the relative change is below
-ORACLE_TOLERANCE (contraction ≈ max k for the paper's faults) or after ORACLE_MAX_ITERATIONS."""
+ORACLE_TOLERANCE (contraction ≈ max k for the paper's faults) or after ORACLE_MAX_ITERATIONS;
+in the float32 loop (:mod:`ptauv.sim.precision`) at 16 float32 ulps (1.9e-6), the finest
+change float32 resolves."""
 
 
 def solve_oracle_loop(scn: Scenario, X: LoopState, sig: Signals, F_known: Array,
@@ -37,10 +39,12 @@ def solve_oracle_loop(scn: Scenario, X: LoopState, sig: Signals, F_known: Array,
         tau_new, outs = scn.controller.command(X.ctrl, sig, scn.vehicle, F_it)
         return i + 1, tau_new, tau, outs
 
+    tol = max(ORACLE_TOLERANCE, 16 * float(jnp.finfo(tau0.dtype).eps))  # 1e-12 in float64
+
     def cond(c: tuple) -> Array:
         i, tau, prev, _ = c
         change = jnp.max(jnp.abs(tau - prev)) / (1.0 + jnp.max(jnp.abs(tau)))
-        return (i < ORACLE_MAX_ITERATIONS) & (change > ORACLE_TOLERANCE)
+        return (i < ORACLE_MAX_ITERATIONS) & (change > tol)
 
     c0 = body((0, tau0, tau0, outs0))
     _, tau, _, outs = jax.lax.while_loop(cond, body, c0)

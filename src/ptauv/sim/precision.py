@@ -27,6 +27,28 @@ FLOAT32_MAX_STEPS = 2 ** 24
 """The most steps a float32 run may take: k·dt is exact in float32 up to k = 2²⁴."""
 
 
+NO_THRUSTERS = ("the thrust allocator's active-set tolerances (1e-9 relative, a pseudo-inverse "
+                "cut at 1e-13) are below float32's resolution; the float32 loop is not "
+                "measured with thrusters")
+SAMPLED_OBSERVER = ("measured under sampled control: float32 changed 55 of 100 PT backstepping "
+                    "verdicts with the Levant differentiator, 14 of 100 with the PT "
+                    "sliding-mode observer; docs/precision.md")
+
+
+def refusal(scn: Any, cfg: Any) -> tuple[str, str] | None:
+    """Why ``scn`` may not run in ``cfg``'s float32 loop, as (allowed, reason), or ``None``."""
+    if not reduced(cfg):
+        return None
+    if scn.thrusters is not None:
+        return "float64 with [thrusters]", NO_THRUSTERS
+    obs = scn.observer
+    if cfg.control_period is not None and not type(obs).float32_sampled:
+        return (f"float64 for observer.kind = {obs.kind!r} under sampled control "
+                "(simulation.control_period); float32 takes observer ndo or none there",
+                SAMPLED_OBSERVER)
+    return None
+
+
 def reduced(cfg: Any) -> bool:
     """Whether ``cfg`` asks for the float32 loop."""
     return getattr(cfg, "precision", "float64") == "float32"
@@ -79,6 +101,9 @@ def prepare(tree: Any, cfg: Any) -> Any:
     parameters as ``uint32``, float64 arrays as float32 (unchanged for float64)."""
     if not reduced(cfg) or tree is None:
         return tree
+    why = refusal(tree, cfg) if hasattr(tree, "observer") else None
+    if why is not None:
+        raise ValueError(f"precision = 'float32' refused: allowed {why[0]}; {why[1]}")
     return jax.tree_util.tree_map(_narrow, _integers_exact(tree))
 
 

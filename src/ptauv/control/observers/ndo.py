@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 from jax import Array
 
@@ -20,6 +20,8 @@ class NDObserver(Observer):
     """ζ_a = k1 (w − M ν), ẇ = sat(τ_c) − C ν − D ν − g − ζ_a, F_r = −ζ_a; then
     d(F_r − f_l)/dt = −k1 (F_r − f_l) − ḟ_l: exponential convergence at rate k1 [1/s].
     """
+
+    float32_sampled: ClassVar[bool] = True  # measured: docs/precision.md
 
     k1: Any = param(5.0, units="1/s", doc="convergence rate", gt=0, tune=True)
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import jax.numpy as jnp
 from jax import Array
@@ -18,6 +18,8 @@ from ..signals import Signals
 @pytree_block
 class NoObserver(Observer):
     """F_r ≡ 0: the controller gets no disturbance estimate."""
+
+    float32_sampled: ClassVar[bool] = True  # measured: docs/precision.md
 
     def init_state(self, sig: Signals, vehicle: VehicleParams) -> tuple[()]:
         return ()
