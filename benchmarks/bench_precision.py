@@ -180,6 +180,14 @@ def float64_control(path: Path, table: pd.DataFrame, log_interval: float,
     return L + compare_tables(base, pert, log_interval, by="controller_label")
 
 
+def _b(v: bool | None) -> str:
+    return "–" if v is None else ("yes" if v else "no")
+
+
+def _s(v: float | None) -> str:
+    return "–" if v is None else f"{v:.4g}"
+
+
 def presets() -> list[str]:
     """One line per preset without thrusters: float32 against float64 at its own horizon."""
     import dataclasses
@@ -202,8 +210,8 @@ def presets() -> list[str]:
         (a, ma), (b, mb) = runs["float64"], runs["float32"]
         d = np.max(np.abs(a["eta"].values - b["eta"].values), axis=0)
         L.append(f"| {name} | {spec.config.t_final:g} | {max(d[:3]):.2g} / {max(d[3:]):.2g} | "
-                 f"{ma['settling_time_overall_s']} | {mb['settling_time_overall_s']} | "
-                 f"{ma['settled_within_bound']} / {mb['settled_within_bound']} |")
+                 f"{_s(ma['settling_time_overall_s'])} | {_s(mb['settling_time_overall_s'])} | "
+                 f"{_b(ma['settled_within_bound'])} / {_b(mb['settled_within_bound'])} |")
         print(L[-1], flush=True)
     return L
 

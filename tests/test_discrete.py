@@ -86,7 +86,9 @@ def test_plain_python_loop_reproduces_the_sampled_simulator(case):
     etas, taus = _plain_loop(scn, cfg)
     ds = simulate(scn, cfg)
     np.testing.assert_allclose(etas, ds.eta.values, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(taus, ds.tau_c.values[:-1], rtol=0, atol=1e-12)
+    # forces of up to ~30 N from two separately compiled programs, whose RK4 loops XLA fuses
+    # differently: 1.0e-12 N apart at most (measured 2026-12-17), so 1e-11 N (3e-13 relative)
+    np.testing.assert_allclose(taus, ds.tau_c.values[:-1], rtol=0, atol=1e-11)
     if cfg.control_delay:
         assert np.all(taus[0] == 0.0)  # nothing computed yet before the first sample
         assert np.any(taus[1] != 0.0)

@@ -7,7 +7,8 @@ logged every 0.1 s: their compile dominates, and 10 s covers the approach and se
 
 The refactor itself reproduced them bit for bit. The flat loop carry of 0.2.0 (one state
 vector instead of one per component, for speed) changes the fusion of the RK4 arithmetic and so
-the last bits; the criterion since then: Case 1 η, ν within 1e-10 (forces within 1e-9), Case 2
+the last bits; the criterion since then: Case 1 η, ν within 1e-10 (forces within 1e-9; 1e-8
+since the RK4 stages became one loop over a single copy of the closed loop, see ``TOL``), Case 2
 within the tolerances of the golden test (η 1e-8; inputs 5e-3 N: the paper-law run's τ_c samples
 a non-Lipschitz term), and settling times equal on the log grid."""
 
@@ -35,13 +36,20 @@ HORIZON = {"bluerov2": 10.0}
 """Recorded horizon [s] per preset family (default 20 s)."""
 
 
-TOL = {"case1": {"eta": 1e-10, "nu": 1e-10, "tau_c": 1e-9, "tau_sat": 1e-9, "F_r": 1e-9,
-                  "f_l": 1e-9},
+TOL = {"case1": {"eta": 1e-10, "nu": 1e-10, "tau_c": 1e-8, "tau_sat": 1e-8, "F_r": 1e-8,
+                  "f_l": 1e-8},
        "case2": {"eta": 1e-8, "nu": 5e-7, "tau_c": 0.02, "tau_sat": 0.02, "F_r": 0.02,
                  "f_l": 0.02},
        "bluerov2": {"eta": 1e-8, "nu": 5e-7, "tau_c": 1e-3, "tau_sat": 1e-3, "F_r": 1e-3,
                     "f_l": 1e-3}}
-"""The BlueROV2 tolerances are set by the 6-DOF loop's conditioning (the NFTSMC's fractional
+"""Case 1's forces: 1e-8 N (was 1e-9) since the four RK4 stages are one loop iteration each
+over a single copy of the closed loop (``ptauv.integrate.rk4_step``, issue 23: 40 % less
+compile time): XLA fuses the stage's arithmetic differently, which changes last bits (1.1e-16 m
+in η after 4 s) that the sliding mode's switching amplifies to at most 1.2e-9 N in Case 1's
+τ_c and 5.8e-9 N in the NFTSMC baseline's over 20 s (measured 2026-12-17; η and ν stay within
+1e-10, the forces are tens to thousands of N).
+
+The BlueROV2 tolerances are set by the 6-DOF loop's conditioning (the NFTSMC's fractional
 powers, the active-set allocator, the ptsmo observer's sign terms): the same presets compiled
 with XLA's two CPU loop emitters (with and without the suite's
 `--xla_cpu_use_fusion_emitters=false`) differ by 5.7e-12 m in η, 1.9e-8 m/s in ν and 7.1e-5 N

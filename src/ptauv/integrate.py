@@ -21,17 +21,42 @@ def rk4_step(f: Deriv, t: Array, x: Any, dt: float,
              f_rest: Callable[[Any], Deriv] | None = None) -> tuple[Any, Any]:
     """One classical RK4 step of ``ẋ = f(t, x)``; ``f`` returns ``(ẋ, aux)``.
 
-    Returns ``(x(t + dt), aux at stage 1)``. With ``f_rest``, stages 2–4 use ``f_rest(aux1)``
-    instead of ``f`` (e.g. a sampled controller holding the command chosen at stage 1).
+    Returns ``(x(t + dt), aux at stage 1)``. The four stages are one loop of four iterations
+    over a single copy of ``f`` (``lax.fori_loop``): the program holds ``f`` once instead of four
+    times, which XLA compiles in about 60 % of the time and runs as fast or faster (measured in
+    ``benchmarks/RESULTS.md``); the arithmetic is the classical tableau's, stage for stage,
+    x + (dt/6)·(k1 + 2k2 + 2k3 + k4). With ``f_rest``, stages 2–4 use ``f_rest(aux1)``
+    instead of ``f`` (e.g. a sampled controller holding the command chosen at stage 1): then
+    the stages are written out.
     """
-    k1, aux = f(t, x)
-    g = f if f_rest is None else f_rest(aux)
-    k2, _ = g(t + 0.5 * dt, axpy(0.5 * dt, k1, x))
-    k3, _ = g(t + 0.5 * dt, axpy(0.5 * dt, k2, x))
-    k4, _ = g(t + dt, axpy(dt, k3, x))
-    xn = jax.tree_util.tree_map(
-        lambda xi, a, b, c, e: xi + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + e), x, k1, k2, k3, k4)
-    return xn, aux
+    if f_rest is not None:
+        k1, aux = f(t, x)
+        g = f_rest(aux)
+        k2, _ = g(t + 0.5 * dt, axpy(0.5 * dt, k1, x))
+        k3, _ = g(t + 0.5 * dt, axpy(0.5 * dt, k2, x))
+        k4, _ = g(t + dt, axpy(dt, k3, x))
+        xn = jax.tree_util.tree_map(
+            lambda xi, a, b, c, e: xi + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + e),
+            x, k1, k2, k3, k4)
+        return xn, aux
+    import jax.numpy as jnp
+
+    def body(i: Array, c: tuple) -> tuple:
+        acc, k, aux = c
+        first, last = i == 0, i == 3
+        h = jnp.where(first, 0.0, jnp.where(last, dt, 0.5 * dt))  # the stage's time offset
+        xs = jax.tree_util.tree_map(lambda xi, ki: jnp.where(first, xi, xi + h * ki), x, k)
+        ki, aux_i = f(t + h, xs)
+        w = jnp.where(first | last, 1.0, 2.0)  # the weights 1, 2, 2, 1
+        acc = jax.tree_util.tree_map(lambda a, b: jnp.where(first, b, a + w * b), acc, ki)
+        aux = jax.tree_util.tree_map(lambda n, o: jnp.where(first, n, o), aux_i, aux)
+        return acc, ki, aux
+
+    k_shape, aux_shape = jax.eval_shape(f, t, x)
+    zeros = lambda tree: jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), tree)
+    acc, _, aux = jax.lax.fori_loop(0, 4, body, (zeros(k_shape), zeros(k_shape),
+                                                 zeros(aux_shape)))
+    return jax.tree_util.tree_map(lambda xi, a: xi + (dt / 6.0) * a, x, acc), aux
 
 
 def trapezoid_increment(t0: Any, t1: Any, y0: Any, y1: Any) -> Any:
