@@ -1,5 +1,6 @@
 """Kernels per RK4 step: the number of compiled XLA kernels (fusions and other non-trivial
-instructions) in the body of the innermost time loop of a run's optimised HLO.
+instructions) a run's optimised HLO executes per RK4 step (the step body's own, plus four times
+the stage loop's body).
 
 Noise cannot hide it, so it is the regression metric for the loop's cost. Run:
 ``python benchmarks/kernels.py [PRESET ...]``.
@@ -29,24 +30,45 @@ def _computations(hlo: str) -> dict[str, list[str]]:
     return comps
 
 
+def _own(comps: dict[str, list[str]], body: str) -> dict[str, int]:
+    """Non-trivial instructions of one computation (a taken conditional counts its larger
+    branch's fusions; a nested while counts as one instruction)."""
+    ops: dict[str, int] = {}
+    for line in comps.get(body, []):
+        m = re.search(r"= (?:\(.*?\)|\S+) ([\w\-]+)\(", line)
+        if m and m.group(1) not in _TRIVIAL:
+            ops[m.group(1)] = ops.get(m.group(1), 0) + 1
+        br = re.search(r"branch_computations=\{([^}]*)\}", line)
+        if br:  # kernels of the taken branch (the larger one) run too
+            inner = [sum(1 for x in comps.get(c, []) if " fusion(" in x)
+                     for c in re.findall(r"%([\w.\-]+)", br.group(1))]
+            ops["fusion"] = ops.get("fusion", 0) + max(inner, default=0)
+    return ops
+
+
 def count_hlo(hlo: str) -> dict[str, Any]:
-    """Counts for the innermost while loop (the one with the largest trip count per outer
-    iteration is the RK4 step; we take the body with no nested while)."""
+    """Counts per RK4 step. The four stages are a while loop of trip count 4 over one copy of
+    the closed loop (``ptauv.integrate.rk4_step``): a step runs the step body's own kernels
+    once and the stage body's four times. Without such a loop: the body with the most fusions
+    (the stages written out)."""
     comps = _computations(hlo)
-    bodies = re.findall(r"while\(%[\w.]+\), condition=%[\w.\-]+, body=%([\w.\-]+)", hlo)
+    loops = []  # (parent, body, trip count or None)
+    for parent, lines in comps.items():
+        for line in lines:
+            m = re.search(r"while\(%[\w.]+\), condition=%[\w.\-]+, body=%([\w.\-]+)", line)
+            if m:
+                n = re.search(r'known_trip_count":\{"n":"(\d+)"', line)
+                loops.append((parent, m.group(1), int(n.group(1)) if n else None))
+    stages = [(p, b) for p, b, n in loops if n == 4]
+    if stages:
+        parent, body = max(stages, key=lambda pb: _own(comps, pb[1]).get("fusion", 0))
+        step, stage = _own(comps, parent), _own(comps, body)
+        ops = {k: step.get(k, 0) + 4 * stage.get(k, 0) for k in set(step) | set(stage)}
+        return {"body": body, "fusions": ops.get("fusion", 0), "kernels": sum(ops.values()),
+                "ops": ops, "stage_fusions": stage.get("fusion", 0)}
     best = None
-    for body in bodies:
-        ops: dict[str, int] = {}
-        for line in comps.get(body, []):
-            m = re.search(r"= (?:\(.*?\)|\S+) ([\w\-]+)\(", line)
-            if m and m.group(1) not in _TRIVIAL:
-                ops[m.group(1)] = ops.get(m.group(1), 0) + 1
-            br = re.search(r"branch_computations=\{([^}]*)\}", line)
-            if br:  # kernels of the taken branch (the larger one) run too
-                inner = [sum(1 for x in comps.get(c, []) if " fusion(" in x)
-                         for c in re.findall(r"%([\w.\-]+)", br.group(1))]
-                ops["fusion"] = ops.get("fusion", 0) + max(inner, default=0)
-        # the step body: the one whose while ops (if any) are not time loops (oracle loop only)
+    for _, body, _ in loops:
+        ops = _own(comps, body)
         entry = {"body": body, "fusions": ops.get("fusion", 0),
                  "kernels": sum(ops.values()), "ops": ops}
         if best is None or entry["fusions"] > best["fusions"]:
