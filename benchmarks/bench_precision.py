@@ -235,9 +235,11 @@ def main() -> None:
         if not src:
             continue
         src = Path(src)
+        raw = tomllib.loads(src.read_text())
+        if "precision" in raw:
+            raise SystemExit(f"{src} sets precision itself: give a float64 study file")
         f32 = args.out / f"{src.stem}_float32.toml"
         f32.write_text('precision = "float32"\n' + src.read_text())
-        raw = tomllib.loads(src.read_text())
         li = float(raw.get("log_interval", 0.05 if kind == "sweep" else 0.01))
         o64, o32 = args.out / f"{src.stem}_float64", args.out / f"{src.stem}_float32"
         report += [f"## `{kind} {src}`", ""]

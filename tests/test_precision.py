@@ -64,9 +64,10 @@ def test_noise_seeds_above_2_to_24_stay_exact_in_float32():
 def test_precision_is_validated_by_name():
     with pytest.raises(ParameterError, match="precision.*float64.*float32"):
         ptauv.SimConfig(precision="float16")
-    with pytest.raises(ParameterError, match="t_final.*2\\^24 steps"):
-        ptauv.SimConfig(t_final=2e4, precision="float32")  # 2e7 steps of 1 ms
-    ptauv.SimConfig(t_final=2e4)  # float64 takes it
+    with pytest.raises(ParameterError, match="t_final.*2\\^17 steps.*131.072 s"):
+        ptauv.SimConfig(t_final=200.0, precision="float32")  # 2e5 steps of 1 ms
+    ptauv.SimConfig(t_final=200.0)  # float64 takes it
+    ptauv.SimConfig(t_final=100.0, precision="float32")  # the paper's horizon fits
     with pytest.raises(ScenarioError, match="precision"):
         parse_scenario({"simulation": {"precision": "double"}})
     with pytest.raises(ScenarioError, match="simulation.precision.*float64 with \\[thrusters\\]"):
@@ -83,6 +84,14 @@ def test_precision_is_validated_by_name():
     ok = parse_scenario({**sampled, "observer": {"kind": "ndo"}})
     assert ok.config.precision == "float32" and ok.config.control_period == 0.02
     parse_scenario({**sampled, "simulation": {"precision": "float32"}})  # continuous: allowed
+    with pytest.raises(ScenarioError, match="control_period.*an oracle"):  # the first problem
+        parse_scenario({**sampled, "base": "case1_ic1_tc15"})
+    lev = parse_scenario({"base": "case1_ic1_tc15_levant"}).scenario
+    sampled_cfg = dataclasses.replace(F32, control_period=0.02)
+    with pytest.raises(ParameterError, match="observer.kind = 'levant'"):
+        ptauv.run(lev, sampled_cfg)
+    with jax.enable_x64(False), pytest.raises(ValueError, match="observer.kind = 'levant'"):
+        engine.simulate_pure(lev, sampled_cfg)  # the caller's own float32 trace: refused too
 
 
 def test_float32_refuses_to_run_inside_a_transform():
@@ -119,15 +128,16 @@ def test_study_files_take_precision_and_the_gradient_tools_refuse_it(tmp_path):
 
 def test_float32_sin_cos_polynomial_error_against_numpy():
     """ptauv.model.trig's float32 sin/cos against NumPy's float64 values: within 3 float32 ulp
-    (of the result) on |x| ≤ 100 rad, absolute error ≤ 1e-7 on |x| ≤ 3e4 rad; the float64
-    path is XLA's own sin/cos (bit for bit)."""
+    (of the result) on |x| ≤ 100 rad, absolute error ≤ 1e-7 on |x| ≤ 1.2e4 rad (the exact
+    reduction's range), bounded by 1 everywhere; the float64 path is XLA's own sin/cos (bit for
+    bit)."""
     import jax.numpy as jnp
 
     from ptauv.model import trig
 
     rng = np.random.default_rng(5)
     f = jax.jit(trig.sincos)
-    for hi, max_ulp in ((np.pi / 4, 2.0), (4.0, 3.0), (100.0, 3.0), (3e4, None)):
+    for hi, max_ulp in ((np.pi / 4, 2.0), (4.0, 3.0), (100.0, 3.0), (1.2e4, None)):
         x = np.concatenate([rng.uniform(-hi, hi, 200_000), [0.0, -0.0, hi, -hi]])
         x = x.astype(np.float32)
         with jax.enable_x64(False):
@@ -137,6 +147,9 @@ def test_float32_sin_cos_polynomial_error_against_numpy():
             if max_ulp is not None:
                 ulp = np.spacing(np.abs(ref).astype(np.float32)).astype(np.float64)
                 assert np.max(np.abs(got - ref) / ulp) <= max_ulp
+    with jax.enable_x64(False):
+        big = [np.asarray(v) for v in f(jnp.asarray(np.float32([1e7, -3e9, 1e20, np.inf])))]
+    assert all(np.all(np.abs(v[:3]) <= 1.0) for v in big) and all(np.isnan(v[3]) for v in big)
     x64 = rng.uniform(-50, 50, 1000)
     s64, c64 = f(jnp.asarray(x64))
     np.testing.assert_array_equal(np.asarray(s64), np.asarray(jax.jit(jnp.sin)(x64)))

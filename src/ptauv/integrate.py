@@ -18,16 +18,19 @@ def axpy(a: Array | float, x: Any, y: Any) -> Any:
 
 
 def rk4_step(f: Deriv, t: Array, x: Any, dt: float,
-             f_rest: Callable[[Any], Deriv] | None = None) -> tuple[Any, Any]:
+             f_rest: Callable[[Any], Deriv] | None = None, *,
+             with_aux: bool = True) -> tuple[Any, Any]:
     """One classical RK4 step of ``ẋ = f(t, x)``; ``f`` returns ``(ẋ, aux)``.
 
-    Returns ``(x(t + dt), aux at stage 1)``. The four stages are one loop of four iterations
-    over a single copy of ``f`` (``lax.fori_loop``): the program holds ``f`` once instead of four
-    times, which XLA compiles in about 60 % of the time and runs as fast or faster (measured in
-    ``benchmarks/RESULTS.md``); the arithmetic is the classical tableau's, stage for stage,
-    x + (dt/6)·(k1 + 2k2 + 2k3 + k4). With ``f_rest``, stages 2–4 use ``f_rest(aux1)``
-    instead of ``f`` (e.g. a sampled controller holding the command chosen at stage 1): then
-    the stages are written out.
+    Returns ``(x(t + dt), aux at stage 1)``. The stages are a loop (``lax.fori_loop``) over a
+    single copy of ``f``: the program holds ``f`` once instead of four times, which XLA
+    compiles in about 60 % of the time and runs as fast or faster (``benchmarks/RESULTS.md``,
+    issue 23); the arithmetic is the classical tableau's, stage for stage,
+    x + (dt/6)·(k1 + 2k2 + 2k3 + k4). ``with_aux=False`` (the simulator's): all four stages in
+    the loop and ``aux`` returned as ``None``; otherwise stage 1 is evaluated before the loop
+    (``f`` twice in the program) so that ``aux`` and its derivatives are stage 1's alone. With
+    ``f_rest``, stages 2–4 use ``f_rest(aux1)`` instead of ``f`` (e.g. a sampled controller
+    holding the command chosen at stage 1): then the stages are written out.
     """
     if f_rest is not None:
         k1, aux = f(t, x)
@@ -41,21 +44,27 @@ def rk4_step(f: Deriv, t: Array, x: Any, dt: float,
         return xn, aux
     import jax.numpy as jnp
 
+    def offset(i: Any) -> Array:  # the stage's time offset: 0, dt/2, dt/2, dt
+        return jnp.where(i == 0, 0.0, jnp.where(i == 3, dt, 0.5 * dt))
+
     def body(i: Array, c: tuple) -> tuple:
-        acc, k, aux = c
+        acc, k = c
         first, last = i == 0, i == 3
-        h = jnp.where(first, 0.0, jnp.where(last, dt, 0.5 * dt))  # the stage's time offset
+        h = offset(i)
         xs = jax.tree_util.tree_map(lambda xi, ki: jnp.where(first, xi, xi + h * ki), x, k)
-        ki, aux_i = f(t + h, xs)
+        ki = f(t + h, xs)[0]
         w = jnp.where(first | last, 1.0, 2.0)  # the weights 1, 2, 2, 1
         acc = jax.tree_util.tree_map(lambda a, b: jnp.where(first, b, a + w * b), acc, ki)
-        aux = jax.tree_util.tree_map(lambda n, o: jnp.where(first, n, o), aux_i, aux)
-        return acc, ki, aux
+        return acc, ki
 
-    k_shape, aux_shape = jax.eval_shape(f, t, x)
-    zeros = lambda tree: jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), tree)
-    acc, _, aux = jax.lax.fori_loop(0, 4, body, (zeros(k_shape), zeros(k_shape),
-                                                 zeros(aux_shape)))
+    if with_aux:
+        k1, aux = f(t, x)
+        acc, _ = jax.lax.fori_loop(1, 4, body, (k1, k1))
+    else:
+        aux = None
+        shape = jax.eval_shape(lambda: f(t + offset(0), x)[0])  # as the loop calls f
+        z = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), shape)
+        acc, _ = jax.lax.fori_loop(0, 4, body, (z, z))
     return jax.tree_util.tree_map(lambda xi, a: xi + (dt / 6.0) * a, x, acc), aux
 
 

@@ -141,8 +141,9 @@ def with_horizon(base: ScenarioSpec, spec: StudyHeader, source: str, what: str,
     try:
         return base.with_config(**changes)
     except ValueError as exc:
-        raise error(f"invalid {what} {source}:\n  {exc} (the log interval must be a whole "
-                    "number of steps dividing the horizon)") from None
+        hint = (" (the log interval must be a whole number of steps dividing the horizon)"
+                if "log_interval" in str(exc) or "whole multiple" in str(exc) else "")
+        raise error(f"invalid {what} {source}:\n  {exc}{hint}") from None
 
 
 # ---------------------------------------------------------------------------------------------

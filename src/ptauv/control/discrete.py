@@ -206,7 +206,7 @@ class DiscreteController:
 
         def body(i: Any, z: tuple[Any, Any]) -> tuple[Any, Any]:
             zn, _ = rk4_step(lambda _t, z_: (self._rates(z_, sig, applied), None),
-                             sig.t + i * h, z, h)
+                             sig.t + i * h, z, h, with_aux=False)
             return zn
 
         ctrl, obs = jax.lax.fori_loop(0, self.substeps, body, (state.ctrl, state.obs))

@@ -5,11 +5,13 @@ XLA's CPU backend evaluates float32 ``sin``/``cos`` element by element (about 10
 x86-64, measured in ``benchmarks/RESULTS.md``), while a range reduction plus polynomial written
 in JAX operations is plain multiply-add that XLA vectorises (about 1.3 ns for both). The
 reduction is Cody–Waite with π/2 split in three float32 parts (Cephes' DP1, DP2, DP3 for π/4,
-doubled; k·C1 exact for |k| < 2¹⁶, so |x| < 1e5 rad); the polynomials are Cephes' ``sinf`` /
-``cosf`` minimax fits on [−π/4, π/4] (S. L. Moshier, Cephes Math Library, ``sinf.c``; the same
-constants as J. Pommier's ``sse_mathfun.h``). Error measured against NumPy's float64
-values (``tests/test_precision.py``): ≤ 3 float32 ulp on |x| ≤ 100 rad, absolute error
-≤ 1e-7 on |x| ≤ 3e4 rad.
+doubled; C1 and C2 have 8 and 11 significant bits, so k·C1 and k·C2 are exact for |k| < 2¹³,
+|x| < 1.2e4 rad); the polynomials are Cephes' ``sinf`` / ``cosf`` minimax fits on
+[−π/4, π/4] (S. L. Moshier, Cephes Math Library, ``sinf.c``; the same constants as
+J. Pommier's ``sse_mathfun.h``). Error measured against NumPy's float64 values
+(``tests/test_precision.py``): ≤ 3 float32 ulp on |x| ≤ 100 rad, absolute error ≤ 1e-7 on
+|x| ≤ 1.2e4 rad. Beyond that the reduction loses accuracy (a float32 angle of 1e7 rad has no
+phase left anyway: its spacing is 1 rad); the values are clipped to [−1, 1] for every x.
 """
 
 from __future__ import annotations
@@ -36,7 +38,8 @@ def _sincos32(x: Array) -> tuple[Array, Array]:
     q = k.astype(jnp.int32) & 3  # the quadrant
     sin = jnp.where(q == 0, s, jnp.where(q == 1, c, jnp.where(q == 2, -s, -c)))
     cos = jnp.where(q == 0, c, jnp.where(q == 1, -s, jnp.where(q == 2, -c, s)))
-    return sin, cos
+    one = np.float32(1.0)
+    return jnp.clip(sin, -one, one), jnp.clip(cos, -one, one)
 
 
 def sincos(x: Array) -> tuple[Array, Array]:

@@ -42,10 +42,10 @@ class SimConfig:
         elif self.control_delay:
             raise ParameterError("control_delay", True, "false without control_period",
                                  "the delay is one control period")
-        if self.precision == "float32" and self.n_steps > 2 ** 24:
-            raise ParameterError("t_final", self.t_final, f"at most 2^24 steps of dt = "
-                                 f"{self.dt} s ({2 ** 24 * self.dt:g} s) with precision = "
-                                 "'float32'", "time k·dt is exact in float32 up to k = 2^24")
+        if self.precision == "float32" and self.n_steps > 2 ** 17:
+            raise ParameterError("t_final", self.t_final, f"at most 2^17 steps of dt = "
+                                 f"{self.dt} s ({2 ** 17 * self.dt:g} s) with precision = "
+                                 "'float32'", "float32 time t = k·dt resolves dt/64 up to there")
 
     @staticmethod
     def _whole(name: str, value: float, dt: float) -> int:

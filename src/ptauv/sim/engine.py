@@ -54,10 +54,11 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     The loop carries the closed-loop state as one flat vector per run (``ravel_pytree`` of the
     :class:`~ptauv.sim.state.LoopState`), so each RK4 stage update, the freeze on failure and
     the finiteness check are one operation on it rather than one per state component. The
-    closed loop appears in the program exactly twice (the four RK4 stages and the logged
-    evaluation) whatever the options: the outer loop logs first and then steps, one extra time
-    with the steps switched off, so the final sample needs no copy of its own (compile and
-    trace time scale with the number of copies).
+    closed loop appears in the program exactly twice (the RK4 stage loop's one copy, see
+    :func:`ptauv.integrate.rk4_step`, and the logged evaluation) whatever the options: the
+    outer loop logs first and then steps, one extra time with the steps switched off, so the
+    final sample needs no copy of its own (compile and trace time scale with the number of
+    copies).
 
     ``remat`` (static): wrap each RK4 step in ``jax.checkpoint``, so reverse-mode
     differentiation stores one carry per step and recomputes the stages instead of storing
@@ -71,9 +72,14 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     taken, and so every result, are those of ``cfg`` with ``t_final = n_live·dt``.
     """
     ensure_registered()  # (blocks defined before JAX: see ptauv.pytrees)
-    if precision.reduced(cfg) and jax.dtypes.canonicalize_dtype(np.float64) == np.float64:
-        raise ValueError("precision = 'float32': call run()/run_batch() (they trace the loop "
-                         "with JAX's 64-bit types off); simulate_pure runs float64 only")
+    if precision.reduced(cfg):
+        if jax.dtypes.canonicalize_dtype(np.float64) == np.float64:
+            raise ValueError("precision = 'float32': call run()/run_batch() (they trace the "
+                             "loop with JAX's 64-bit types off); simulate_pure runs float64 "
+                             "only")
+        why = precision.refusal(scn, cfg)  # (static: the structure decides)
+        if why is not None:
+            raise ValueError(f"precision = 'float32' refused: allowed {why[0]}; {why[1]}")
     dt = cfg.dt
     n_ctrl = cfg.control_every
     n_steps = cfg.n_steps
@@ -107,7 +113,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     def advance_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any) -> Array:
         held = hold[0] if sampled else None  # sampled: only the plant moves
         f = lambda t_, x_: rhs(s_, t_, x_, vc=vc, meas=meas, held=held)
-        return rk4_step(f, k * dt, x, dt)[0]
+        return rk4_step(f, k * dt, x, dt, with_aux=False)[0]
 
     def logged_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any
                    ) -> dict[str, Array]:
@@ -346,6 +352,8 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
     ``docs/decisions.md``). ``axes`` sets the pattern directly (one compiled program each);
     ``remat`` as in :func:`run`."""
     cfg = cfg or SimConfig()
+    traced = _traced(batch, metrics)
+    precision.check_untraced(traced, cfg)
     batch, metrics = precision.prepare(batch, cfg), precision.prepare(metrics, cfg)
     leaves, tdef = jax.tree_util.tree_flatten(batch)
     if axes is None:
@@ -355,8 +363,6 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
     packed = jax.tree_util.tree_unflatten(tdef, [np.asarray(x)[0] if ax is None else x
                                                  for x, ax in zip(leaves, axes)])
     size = int(np.shape(leaves[0])[0])
-    traced = _traced(packed, metrics)
-    precision.check_untraced(traced, cfg)
     big = cfg if logs or traced else compiled_config(cfg)  # logs: exact
     with precision.loop_precision(cfg):
         if big is cfg:

@@ -4,9 +4,10 @@ precision`` in files): the whole closed loop traced and compiled with JAX's 64-b
 every floating-point operation of the program is float32 (XLA's CPU backend vectorises float32
 ``exp``/``log``, and a SIMD register holds twice as many lanes).
 
-What stays exact: the step counter is an integer (time is k·dt, exact in float32 while k ≤ 2²⁴,
-which :class:`~ptauv.sim.config.SimConfig` enforces), and the integer parameters (the noise
-seeds, up to 2³²) enter as ``uint32`` instead of being rounded to float32. The results come back
+What stays exact: the step counter is an integer (time is k·dt rounded to float32 once, so its
+error does not accumulate; :class:`~ptauv.sim.config.SimConfig` caps a float32 run at 2¹⁷ steps,
+where float32's spacing near t is still ≤ dt/64), and the integer parameters (the noise seeds,
+up to 2³²) enter as ``uint32`` instead of being rounded to float32. The results come back
 widened to float64 (every float32 value is a float64), so the tables, files and metrics code
 are the same; ``docs/precision.md`` says what float32 changes in the results (measured).
 """
@@ -21,10 +22,11 @@ from typing import Any
 import jax
 import numpy as np
 
-from ..blocks import Param, spec_of
+from ..blocks import Param, ParameterError, spec_of
 
-FLOAT32_MAX_STEPS = 2 ** 24
-"""The most steps a float32 run may take: k·dt is exact in float32 up to k = 2²⁴."""
+FLOAT32_MAX_STEPS = 2 ** 17
+"""The most steps a float32 run may take: float32's spacing near t = k·dt stays ≤ dt/64 up to
+k = 2¹⁷ (``SimConfig`` enforces it)."""
 
 
 NO_THRUSTERS = ("the thrust allocator's active-set tolerances (1e-9 relative, a pseudo-inverse "
@@ -33,6 +35,14 @@ NO_THRUSTERS = ("the thrust allocator's active-set tolerances (1e-9 relative, a 
 SAMPLED_OBSERVER = ("measured under sampled control: float32 changed 55 of 100 PT backstepping "
                     "verdicts with the Levant differentiator, 14 of 100 with the PT "
                     "sliding-mode observer; docs/precision.md")
+
+
+def _float32_observers() -> str:
+    from .. import registry
+
+    ok = [n for n in registry.names("observer")
+          if getattr(registry.get("observer", n), "float32_sampled", False)]
+    return " or ".join(ok) if ok else "none registered"
 
 
 def refusal(scn: Any, cfg: Any) -> tuple[str, str] | None:
@@ -44,8 +54,8 @@ def refusal(scn: Any, cfg: Any) -> tuple[str, str] | None:
     obs = scn.observer
     if cfg.control_period is not None and not type(obs).float32_sampled:
         return (f"float64 for observer.kind = {obs.kind!r} under sampled control "
-                "(simulation.control_period); float32 takes observer ndo or none there",
-                SAMPLED_OBSERVER)
+                "(simulation.control_period); float32 takes observer "
+                f"{_float32_observers()} there", SAMPLED_OBSERVER)
     return None
 
 
@@ -103,7 +113,7 @@ def prepare(tree: Any, cfg: Any) -> Any:
         return tree
     why = refusal(tree, cfg) if hasattr(tree, "observer") else None
     if why is not None:
-        raise ValueError(f"precision = 'float32' refused: allowed {why[0]}; {why[1]}")
+        raise ParameterError("precision", "float32", why[0], why[1])
     return jax.tree_util.tree_map(_narrow, _integers_exact(tree))
 
 

@@ -52,6 +52,6 @@ def plant_period(scn: Scenario, cfg: SimConfig, x: LoopState, command: Command,
 
     def body(i: Any, x_: LoopState) -> LoopState:
         f = lambda t_, y_: closed_loop(scn, t_, y_, vc=vc, meas=meas, held=command)
-        return rk4_step(f, (k + i) * cfg.dt, x_, cfg.dt)[0]
+        return rk4_step(f, (k + i) * cfg.dt, x_, cfg.dt, with_aux=False)[0]
 
     return jax.lax.fori_loop(0, cfg.control_every, body, x)

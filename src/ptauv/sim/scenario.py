@@ -168,15 +168,15 @@ def check_run(scn: Scenario, cfg: SimConfig) -> None:
     """The rules between a scenario and its integration settings (field names as in files):
     sampled control needs an implementable observer; the initial pitch lies inside the pitch
     limit; what the float32 loop refuses (:func:`ptauv.sim.precision.refusal`)."""
+    if cfg.control_period is not None:
+        require_implementable(scn.observer, "simulation.control_period", cfg.control_period,
+                              SAMPLED_WHY)
     if cfg.precision == "float32":
         from .precision import refusal
 
         why = refusal(scn, cfg)
         if why is not None:
             raise ParameterError("simulation.precision", "float32", why[0], why[1])
-    if cfg.control_period is not None:
-        require_implementable(scn.observer, "simulation.control_period", cfg.control_period,
-                              SAMPLED_WHY)
     pi = type(scn.vehicle).pitch_index
     check_initial_pitch(np.asarray(scn.eta0)[..., pi], cfg.pitch_limit_deg,
                         f"initial.eta0[{pi}]")
