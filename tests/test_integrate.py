@@ -28,8 +28,10 @@ def test_the_stage_loop_is_the_classical_tableau(with_aux):
         a = jax.jit(lambda x, h=dt: rk4_step(f, 0.4, x, h, with_aux=with_aux))(x0)
         b = jax.jit(lambda x, h=dt: _unrolled(f, 0.4, x, h))(x0)
         np.testing.assert_allclose(np.asarray(a[0]), np.asarray(b[0]), rtol=0, atol=1e-15)
+        c = jax.jit(lambda x, h=dt: rk4_step(f, 0.4, x, h, with_aux=with_aux, loop=False))(x0)
+        np.testing.assert_array_equal(np.asarray(c[0]), np.asarray(b[0]))  # written out
         if with_aux:
-            assert float(a[1]) == float(b[1])  # stage 1's aux, exactly
+            assert float(a[1]) == float(b[1]) == float(c[1])  # stage 1's aux, exactly
         else:
             assert a[1] is None
     g = lambda t, x: (x * jnp.cos(t), None)  # exact: x(t) = x0 exp(sin t)

@@ -19,7 +19,7 @@ def axpy(a: Array | float, x: Any, y: Any) -> Any:
 
 def rk4_step(f: Deriv, t: Array, x: Any, dt: float,
              f_rest: Callable[[Any], Deriv] | None = None, *,
-             with_aux: bool = True) -> tuple[Any, Any]:
+             with_aux: bool = True, loop: bool = True) -> tuple[Any, Any]:
     """One classical RK4 step of ``ẋ = f(t, x)``; ``f`` returns ``(ẋ, aux)``.
 
     Returns ``(x(t + dt), aux at stage 1)``. The stages are a loop (``lax.fori_loop``) over a
@@ -30,18 +30,20 @@ def rk4_step(f: Deriv, t: Array, x: Any, dt: float,
     the loop and ``aux`` returned as ``None``; otherwise stage 1 is evaluated before the loop
     (``f`` twice in the program) so that ``aux`` and its derivatives are stage 1's alone. With
     ``f_rest``, stages 2–4 use ``f_rest(aux1)`` instead of ``f`` (e.g. a sampled controller
-    holding the command chosen at stage 1): then the stages are written out.
+    holding the command chosen at stage 1): then the stages are written out, as with
+    ``loop=False`` (the simulator's batches: under ``vmap`` with the CLI's XLA flags the loop
+    ran 23 % slower than the written-out stages, measured in ``benchmarks/RESULTS.md``).
     """
-    if f_rest is not None:
+    if f_rest is not None or not loop:
         k1, aux = f(t, x)
-        g = f_rest(aux)
+        g = f if f_rest is None else f_rest(aux)
         k2, _ = g(t + 0.5 * dt, axpy(0.5 * dt, k1, x))
         k3, _ = g(t + 0.5 * dt, axpy(0.5 * dt, k2, x))
         k4, _ = g(t + dt, axpy(dt, k3, x))
         xn = jax.tree_util.tree_map(
             lambda xi, a, b, c, e: xi + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + e),
             x, k1, k2, k3, k4)
-        return xn, aux
+        return xn, (aux if with_aux else None)
     import jax.numpy as jnp
 
     def offset(i: Any) -> Array:  # the stage's time offset: 0, dt/2, dt/2, dt

@@ -113,7 +113,9 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     def advance_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any) -> Array:
         held = hold[0] if sampled else None  # sampled: only the plant moves
         f = lambda t_, x_: rhs(s_, t_, x_, vc=vc, meas=meas, held=held)
-        return rk4_step(f, k * dt, x, dt, with_aux=False)[0]
+        # one run: the stages as a loop over one copy of the closed loop (compiles in ~60 %
+        # of the time, runs faster); a batch: written out (faster under vmap, measured)
+        return rk4_step(f, k * dt, x, dt, with_aux=False, loop=not batched)[0]
 
     def logged_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any
                    ) -> dict[str, Array]:
