@@ -59,6 +59,10 @@ def test_noise_seeds_above_2_to_24_stay_exact_in_float32():
     other = parse_scenario({**STILL, "sensors": {"position_sigma": [0.3, 0.1], "seed": top - 1}})
     a, b = simulate(spec.scenario, spec.config), simulate(other.scenario, other.config)
     assert np.max(np.abs(a["eta_meas"].values - b["eta_meas"].values)) > 1e-3
+    assert a.attrs["precision"] == "float32"  # the files say how the run was computed
+    from ptauv.runner import metrics_entry
+
+    assert metrics_entry(spec, spec.scenario, spec.config, a)["precision"] == "float32"
 
 
 def test_precision_is_validated_by_name():

@@ -78,6 +78,7 @@ def metrics_entry(spec: ScenarioSpec, scn: Scenario, cfg: SimConfig, ds: Any) ->
         "T_c": bound,
         "observer_T_c0": t_c0,
         "dt": cfg.dt,
+        "precision": cfg.precision,
         "t_final": cfg.t_final,
         "log_interval": cfg.log_interval,
         "status": FAIL_LABELS[code],
