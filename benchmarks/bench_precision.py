@@ -67,6 +67,23 @@ def _table(kind: str, out: Path) -> pd.DataFrame:
     return t.set_index(keys).sort_index()
 
 
+def _verdicts_differ(a: pd.DataFrame, b: pd.DataFrame) -> np.ndarray:
+    """Per run: whether any verdict column differs (within_bound is <NA> for a controller
+    without a bound, and <NA> equals <NA>)."""
+    diff = np.zeros(len(a), bool)
+    for col in VERDICTS:
+        if col in a:
+            diff |= (a[col].astype("string").fillna("<NA>")
+                     != b[col].astype("string").fillna("<NA>")).to_numpy(bool)
+    return diff
+
+
+def _settling_agree(x: np.ndarray, y: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """(within ``tol`` or both unsettled, both settled) per run."""
+    both = ~np.isnan(x) & ~np.isnan(y)
+    return (both & (np.abs(x - y) <= tol)) | (np.isnan(x) & np.isnan(y)), both
+
+
 def compare_tables(a: pd.DataFrame, b: pd.DataFrame, log_interval: float,
                    by: str | None = None) -> list[str]:
     """Markdown lines: float64 table ``a`` against float32 table ``b`` (same runs); ``by``: a
@@ -74,32 +91,25 @@ def compare_tables(a: pd.DataFrame, b: pd.DataFrame, log_interval: float,
     if not a.index.equals(b.index):
         raise SystemExit("the two studies have different runs")
     L = [f"{len(a)} runs; log interval {log_interval:g} s.", ""]
+    tol = log_interval * (1 + 1e-9)
     if by is not None and by in a:
         L += [f"| {by} | runs | verdicts differing | within bound (a / b) | settling time within "
               "one log interval | median abs. settling-time difference [s] |",
               "|---|---|---|---|---|---|"]
-        tol = log_interval * (1 + 1e-9)
         for key in dict.fromkeys(a[by]):
             m = (a[by] == key).to_numpy()
             wa = a["within_bound"][m].astype("string").fillna("<NA>")
             wb = b["within_bound"][m].astype("string").fillna("<NA>")
-            flips = int(((wa != wb).to_numpy(bool) | (a["settled"][m] != b["settled"][m])
-                         .to_numpy(bool)).sum())
+            flips = int(_verdicts_differ(a[m], b[m]).sum())
             x = a["settling_overall_s"][m].to_numpy(float)
             y = b["settling_overall_s"][m].to_numpy(float)
-            both = ~np.isnan(x) & ~np.isnan(y)
-            ok = (both & (np.abs(x - y) <= tol)) | (np.isnan(x) & np.isnan(y))
+            ok, both = _settling_agree(x, y, tol)
             share = lambda w: "–" if (w == "<NA>").all() else f"{(w == 'True').mean():.3f}"
             med = np.median(np.abs(x - y)[both]) if both.any() else float("nan")
             L.append(f"| {key} | {int(m.sum())} | {flips} | {share(wa)} / {share(wb)} | "
                      f"{ok.mean():.1%} | {med:.3g} |")
         L.append("")
-    tol = log_interval * (1 + 1e-9)
-    diff = np.zeros(len(a), bool)
-    for col in VERDICTS:  # (within_bound is <NA> for a controller without a bound)
-        if col in a:
-            diff |= (a[col].astype("string").fillna("<NA>")
-                     != b[col].astype("string").fillna("<NA>")).to_numpy(bool)
+    diff = _verdicts_differ(a, b)
     near = (np.abs(a["settling_overall_s"] - a["bound_s"]) <= tol).to_numpy()
     L.append(f"- verdicts ({', '.join(VERDICTS)}) that differ: **{int(diff.sum())}** "
              f"({int((diff & ~near).sum())} not excused by a float64 settling time within one "
@@ -112,9 +122,8 @@ def compare_tables(a: pd.DataFrame, b: pd.DataFrame, log_interval: float,
                  f"{r32['settling_overall_s']:.3f} s")
     for col in [c for c in a.columns if c.startswith("settling_")]:
         x, y = a[col].to_numpy(float), b[col].to_numpy(float)
-        both = ~np.isnan(x) & ~np.isnan(y)
+        ok, both = _settling_agree(x, y, tol)
         same_nan = np.isnan(x) == np.isnan(y)
-        ok = (both & (np.abs(x - y) <= tol)) | (np.isnan(x) & np.isnan(y))
         worst = np.max(np.abs(x - y)[both]) if both.any() else 0.0
         L.append(f"- `{col}`: within one log interval in **{ok.mean():.4%}** of runs "
                  f"({int((~same_nan).sum())} settled in one precision only); largest "

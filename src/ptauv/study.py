@@ -41,6 +41,15 @@ def precision_field() -> Any:
                  "scenario's [simulation] precision (float32: docs/precision.md)")
 
 
+def gradient_precision_error(cfg: Any, tool: str) -> str | None:
+    """The error line of a gradient tool (``tool``: "tuner", "falsifier") whose base asks for
+    the float32 loop, which it does not run (it differentiates the float64 loop)."""
+    if cfg.precision != "float32":
+        return None
+    return (f"  base: [simulation] precision = 'float32': the {tool} differentiates through the "
+            "loop, which it runs in float64 only (sweep and compare run float32)")
+
+
 class StudyHeader(Strict):
     """The keys every study file has (``log_interval``'s default differs by command)."""
 

@@ -21,6 +21,7 @@ from ..sim.scenario import check_initial_pitch, study_tables
 from ..study import (
     BasedStudy,
     format_errors,
+    gradient_precision_error,
     load_base,
     load_file_plugins,
     missing_base,
@@ -195,10 +196,8 @@ def falsify_from_dict(raw: dict[str, Any], source: str = "<dict>",
     if window >= cfg.t_final:
         errors.append(f"  objective.window_start = {window:g}: must be below the horizon "
                       f"t_final = {cfg.t_final:g} s (nothing would be scored)")
-    if cfg.precision == "float32":
-        errors.append("  base: [simulation] precision = 'float32': the falsifier differentiates "
-                      "through the loop, which it runs in float64 only (sweep and compare run "
-                      "float32)")
+    if (line := gradient_precision_error(cfg, "falsifier")) is not None:
+        errors.append(line)
     if scn.thrusters is not None:
         errors.append("  base: scenarios with [thrusters] are not searched yet (the "
                       "allocator's active-set loop has no reverse-mode derivative)")

@@ -6,6 +6,10 @@ import numpy as np
 
 from ..blocks import ParameterError, config_block, option, param
 
+FLOAT32_MAX_STEPS = 2 ** 17
+"""The most steps a float32 run may take (``precision = "float32"``): float32's spacing near
+t = k·dt stays ≤ dt/64 up to k = 2¹⁷."""
+
 
 @config_block
 class SimConfig:
@@ -42,10 +46,11 @@ class SimConfig:
         elif self.control_delay:
             raise ParameterError("control_delay", True, "false without control_period",
                                  "the delay is one control period")
-        if self.precision == "float32" and self.n_steps > 2 ** 17:
+        if self.precision == "float32" and self.n_steps > FLOAT32_MAX_STEPS:
             raise ParameterError("t_final", self.t_final, f"at most 2^17 steps of dt = "
-                                 f"{self.dt} s ({2 ** 17 * self.dt:g} s) with precision = "
-                                 "'float32'", "float32 time t = k·dt resolves dt/64 up to there")
+                                 f"{self.dt} s ({FLOAT32_MAX_STEPS * self.dt:g} s) with "
+                                 "precision = 'float32'",
+                                 "float32 time t = k·dt resolves dt/64 up to there")
 
     @staticmethod
     def _whole(name: str, value: float, dt: float) -> int:

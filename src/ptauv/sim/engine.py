@@ -26,7 +26,7 @@ from ..control.discrete import DiscreteState
 from ..integrate import rk4_step
 from ..pytrees import ensure_registered
 from . import online, precision
-from .config import SimConfig
+from .config import FLOAT32_MAX_STEPS, SimConfig
 from .dynamics import closed_loop, initial_state, measured, true_measurement
 from .sampled import discrete_controller
 from .scenario import Scenario
@@ -77,9 +77,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
             raise ValueError("precision = 'float32': call run()/run_batch() (they trace the "
                              "loop with JAX's 64-bit types off); simulate_pure runs float64 "
                              "only")
-        why = precision.refusal(scn, cfg)  # (static: the structure decides)
-        if why is not None:
-            raise ValueError(f"precision = 'float32' refused: allowed {why[0]}; {why[1]}")
+        precision.check(scn, cfg)  # (static: the structure decides)
     dt = cfg.dt
     n_ctrl = cfg.control_every
     n_steps = cfg.n_steps
@@ -268,7 +266,7 @@ def compiled_config(cfg: SimConfig) -> SimConfig:
     t_final = (want - 1) * cfg.log_every * cfg.dt
     if want == n_logs or t_final > 1e6:  # (SimConfig's largest horizon)
         return cfg
-    if precision.reduced(cfg) and (want - 1) * cfg.log_every > precision.FLOAT32_MAX_STEPS:
+    if precision.reduced(cfg) and (want - 1) * cfg.log_every > FLOAT32_MAX_STEPS:
         return cfg
     big = dataclasses.replace(cfg, t_final=t_final)
     return big if big.n_steps == (want - 1) * cfg.log_every else cfg

@@ -24,11 +24,6 @@ import numpy as np
 
 from ..blocks import Param, ParameterError, spec_of
 
-FLOAT32_MAX_STEPS = 2 ** 17
-"""The most steps a float32 run may take: float32's spacing near t = k·dt stays ≤ dt/64 up to
-k = 2¹⁷ (``SimConfig`` enforces it)."""
-
-
 NO_THRUSTERS = ("the thrust allocator's active-set tolerances (1e-9 relative, a pseudo-inverse "
                 "cut at 1e-13) are below float32's resolution; the float32 loop is not "
                 "measured with thrusters")
@@ -57,6 +52,14 @@ def refusal(scn: Any, cfg: Any) -> tuple[str, str] | None:
                 "(simulation.control_period); float32 takes observer "
                 f"{_float32_observers()} there", SAMPLED_OBSERVER)
     return None
+
+
+def check(scn: Any, cfg: Any, field: str = "precision") -> None:
+    """Raise :class:`~ptauv.blocks.ParameterError` naming ``field`` when ``scn`` may not run in
+    ``cfg``'s float32 loop (:func:`refusal`)."""
+    why = refusal(scn, cfg)
+    if why is not None:
+        raise ParameterError(field, "float32", why[0], why[1])
 
 
 def reduced(cfg: Any) -> bool:
@@ -111,9 +114,8 @@ def prepare(tree: Any, cfg: Any) -> Any:
     parameters as ``uint32``, float64 arrays as float32 (unchanged for float64)."""
     if not reduced(cfg) or tree is None:
         return tree
-    why = refusal(tree, cfg) if hasattr(tree, "observer") else None
-    if why is not None:
-        raise ParameterError("precision", "float32", why[0], why[1])
+    if hasattr(tree, "observer"):  # a scenario (not the metric inputs)
+        check(tree, cfg)
     return jax.tree_util.tree_map(_narrow, _integers_exact(tree))
 
 

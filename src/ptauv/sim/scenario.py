@@ -167,16 +167,14 @@ def check_initial_pitch(theta: Any, pitch_limit_deg: float, field: str) -> None:
 def check_run(scn: Scenario, cfg: SimConfig) -> None:
     """The rules between a scenario and its integration settings (field names as in files):
     sampled control needs an implementable observer; the initial pitch lies inside the pitch
-    limit; what the float32 loop refuses (:func:`ptauv.sim.precision.refusal`)."""
+    limit; what the float32 loop refuses (:func:`ptauv.sim.precision.check`)."""
     if cfg.control_period is not None:
         require_implementable(scn.observer, "simulation.control_period", cfg.control_period,
                               SAMPLED_WHY)
     if cfg.precision == "float32":
-        from .precision import refusal
+        from .precision import check
 
-        why = refusal(scn, cfg)
-        if why is not None:
-            raise ParameterError("simulation.precision", "float32", why[0], why[1])
+        check(scn, cfg, "simulation.precision")
     pi = type(scn.vehicle).pitch_index
     check_initial_pitch(np.asarray(scn.eta0)[..., pi], cfg.pitch_limit_deg,
                         f"initial.eta0[{pi}]")

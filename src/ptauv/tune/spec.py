@@ -16,7 +16,13 @@ from pydantic import Field, ValidationError
 from .. import registry
 from ..control.base import Gain
 from ..schema import Strict
-from ..study import BasedStudy, format_errors, load_file_plugins, read_spec_file
+from ..study import (
+    BasedStudy,
+    format_errors,
+    gradient_precision_error,
+    load_file_plugins,
+    read_spec_file,
+)
 from ..sweep.spec import SweepError
 
 
@@ -128,10 +134,8 @@ def tune_from_dict(raw: dict[str, Any], source: str = "<dict>",
     ctrl = sweep.base.scenario.controller
     obs = sweep.base.scenario.observer
     errors = []
-    if sweep.base.config.precision == "float32":
-        errors.append("  base: [simulation] precision = 'float32': the tuner differentiates "
-                      "through the loop, which it runs in float64 only (sweep and compare run "
-                      "float32)")
+    if (line := gradient_precision_error(sweep.base.config, "tuner")) is not None:
+        errors.append(line)
     allowed = tuple(tunable(ctrl, obs))
     if not allowed:
         errors.append(f"  base: controller kind = {ctrl.kind!r} cannot be tuned: it declares no "
