@@ -47,7 +47,9 @@ def test_file_schema_is_derived_from_the_block(cls):
         assert name in model.model_fields, name
         if isinstance(spec, (Param, Option)):
             default = model.model_fields[name].default
-            want = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+            want = spec.default
+            if isinstance(want, tuple):  # a file's lists: a vector, or a matrix's rows
+                want = [list(v) if isinstance(v, tuple) else v for v in want]
             assert default == want, name
     extra = set(model.model_fields) - {n for n, _ in fields_of(cls)} - {"kind"}
     assert extra == set(getattr(cls, "file_inputs", {})), extra

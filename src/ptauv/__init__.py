@@ -21,7 +21,8 @@ __version__ = "0.7.0"
 _EXPORTS = {
     "ptauv.blocks": ("BODY_NAMES", "DOF_NAMES", "ParameterError", "stack", "unstack"),
     "ptauv.control": ("AuxSystem", "BoundaryLayerSMC", "ComputedTorquePD", "ComputedTorquePID",
-                      "Controller", "LevantObserver", "Logged", "NDObserver", "NoController",
+                      "Controller", "LevantObserver", "LinearStateFeedback", "Logged",
+                      "NDObserver", "NoController",
                       "NonsingularFastTerminalSMC", "NoObserver", "Observer", "PaperObserver",
                       "PTBackstepping", "PTSlidingMode", "PTSMObserver", "Signals",
                       "SuperTwistingSMC"),
@@ -70,8 +71,8 @@ __all__ = [
     # blocks: control layer
     "Controller", "Observer", "Logged", "Signals", "AuxSystem", "PTSlidingMode", "PTBackstepping",
     "ComputedTorquePD", "ComputedTorquePID", "BoundaryLayerSMC", "NonsingularFastTerminalSMC",
-    "SuperTwistingSMC", "NoController", "PaperObserver", "LevantObserver", "PTSMObserver",
-    "NDObserver", "NoObserver",
+    "SuperTwistingSMC", "LinearStateFeedback", "NoController", "PaperObserver", "LevantObserver",
+    "PTSMObserver", "NDObserver", "NoObserver",
     # simulation
     "Scenario", "SimConfig", "SimResult", "run", "run_batch", "simulate", "simulate_batch",
     "SimulationDiverged", "MetricsConfig",

@@ -15,8 +15,10 @@ from importlib import resources
 from typing import Any
 
 DEFAULT_AUX = {"smc": "paper", "backstepping": "paper", "pd": "none", "pid": "none",
-               "bl_smc": "none", "nftsmc": "none", "stsmc": "none", "none": "none"}
-"""The default ``aux`` of each shipped controller kind (a test checks it against the registry)."""
+               "linear": "none", "bl_smc": "none", "nftsmc": "none", "stsmc": "none",
+               "none": "none"}
+"""The default ``aux`` of each shipped controller kind (a test checks it against the
+registry)."""
 
 
 def preset_names() -> list[str]:

@@ -40,8 +40,13 @@ def _param_type(spec: Param) -> tuple[Any, Any]:
         default = list(default)
     elif spec.integer and default is not None:
         default = int(default)
-    if spec.dof:  # one per DOF of the vehicle: the scenario checks the length
-        typ: Any = Annotated[list[elem], Field(min_length=1, description=desc)]
+    matrix = isinstance(default, list) and bool(default) and isinstance(default[0], tuple)
+    if matrix:  # a gain matrix (rows of values): its block checks the shape
+        default = [list(row) for row in default]
+        typ: Any = Annotated[list[Annotated[list[elem], Field(min_length=1)]],
+                             Field(min_length=1, description=desc)]
+    elif spec.dof:  # one per DOF of the vehicle: the scenario checks the length
+        typ = Annotated[list[elem], Field(min_length=1, description=desc)]
         if spec.scalar_ok:
             typ = typ | scalar
     elif spec.size is None:

@@ -5,6 +5,7 @@ system interfaces (:mod:`.base`), and the built-in blocks (``controllers/``, ``o
 from .base import AuxSystem, Controller, Gain, Logged, Observer
 from .controllers.backstepping import PTBackstepping
 from .controllers.bl_smc import BoundaryLayerSMC
+from .controllers.linear import LinearStateFeedback
 from .controllers.nftsmc import NonsingularFastTerminalSMC
 from .controllers.none import NoController
 from .controllers.pd import ComputedTorquePD
@@ -20,5 +21,6 @@ from .signals import Signals
 
 __all__ = ["AuxSystem", "Controller", "Gain", "Logged", "Observer", "Signals",
            "ComputedTorquePD", "PTBackstepping", "ComputedTorquePID", "BoundaryLayerSMC",
-           "NonsingularFastTerminalSMC", "SuperTwistingSMC", "NoController", "PTSlidingMode",
+           "NonsingularFastTerminalSMC", "SuperTwistingSMC", "LinearStateFeedback",
+           "NoController", "PTSlidingMode",
            "LevantObserver", "NDObserver", "NoObserver", "PaperObserver", "PTSMObserver"]

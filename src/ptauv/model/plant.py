@@ -24,7 +24,7 @@ __all__ = ["Trig", "Trig6", "trig", "J_mul", "J_inv_mul", "J_T_mul", "J_dot_mul"
            "J_inv_matrix", "J_dot_matrix", "coriolis", "coriolis_matrix", "damping",
            "restoring", "nominal_forces", "nu_dot", "eta_dot", "kinetic_energy",
            "potential_energy", "M_eta_inv_mul", "M_eta_mul", "eta_accel", "body_command",
-           "eta_frame_matrices"]
+           "eta_frame_matrices", "reference_feedforward", "tracking_error_rate"]
 
 
 def trig(eta: Array) -> Trig | Trig6:
@@ -158,6 +158,33 @@ def body_command(p: Any, tr: Trig | Trig6, nu: Array, a_des: Array, F_r: Array) 
     F_r = f_l the closed loop has η̈ = a_des exactly.
     """
     return (M_eta_mul(p, tr, a_des - J_dot_mul(tr, nu, nu)) + nominal_forces(p, tr, nu) - F_r)
+
+
+def reference_feedforward(p: Any, reference: tuple[Array, Array, Array],
+                          F_r: Array | float = 0.0) -> Array:
+    """The body-frame input τ_ff [N, N·m] that makes the reference (η_d, η̇_d, η̈_d) an exact
+    solution of model ``p``'s motion, less the disturbance estimate F_r: :func:`body_command`
+    at the reference's own state (η_d, ν_d = J(η_d)⁻¹ η̇_d) with a_des = η̈_d — the inverse
+    dynamics along the reference, independent of the measured state."""
+    eta_d, deta_d, ddeta_d = reference
+    tr = trig(eta_d)
+    return body_command(p, tr, J_inv_mul(tr, deta_d), ddeta_d, F_r)
+
+
+def tracking_error_rate(p: Any, reference: tuple[Array, Array, Array], x_e: Array,
+                        dtau: Array) -> Array:
+    """d/dt [e; ė] of the tracking error e = η − η_d, ė = J(η)ν − η̇_d (η frame) of model ``p``
+    driven by τ = :func:`reference_feedforward` + δτ (body frame [N, N·m]; no disturbance, no
+    actuator limits), at the reference sample (η_d, η̇_d, η̈_d). It is 0 at [e; ė] = 0, δτ = 0,
+    so its Jacobians there are the error dynamics linearised along the reference (a moving
+    reference is no equilibrium of [η, ν], but it is one of the error)."""
+    eta_d, deta_d, ddeta_d = reference
+    n = eta_d.shape[-1]
+    e, de = x_e[:n], x_e[n:]
+    tr = trig(eta_d + e)
+    nu = J_inv_mul(tr, deta_d + de)
+    nud = p.M_inv_mul(reference_feedforward(p, reference) + dtau - nominal_forces(p, tr, nu))
+    return jnp.concatenate([de, J_mul(tr, nud) + J_dot_mul(tr, nu, nu) - ddeta_d])
 
 
 def eta_frame_matrices(p: Any, eta: Array, nu: Array) -> tuple[Array, Array, Array]:

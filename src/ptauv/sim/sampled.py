@@ -36,6 +36,41 @@ def discrete_controller(scn: Scenario, cfg: SimConfig) -> DiscreteController:
                               substeps=cfg.control_every, delay=cfg.control_delay)
 
 
+def plant_rate(scn: Scenario, t: Array, x: LoopState, command: Command, vc: Any = (),
+               force: Array | None = None) -> LoopState:
+    """dX/dt of the plant alone at time t [s] with ``command`` held: the simulator's sampled
+    right-hand side (:func:`~ptauv.sim.dynamics.closed_loop` with ``held``), whose controller
+    and observer parts are zero. ``vc``: the ocean current [m/s, NED] (with ``scn.current``).
+    ``force``: an extra body-frame generalised force [N, N·m] acting where the disturbance
+    acts (ν̇ gains M⁻¹ force), e.g. a disturbance given as an input signal."""
+    meas = jnp.zeros(2 * type(scn.vehicle).n_dof()) if scn.sensors is not None else ()
+    dX = closed_loop(scn, t, x, vc=vc, meas=meas, held=command)[0]
+    if force is not None:
+        dX = dX._replace(nu=dX.nu + scn.vehicle.M_inv_mul(force))
+    return dX
+
+
+def plant_steps(scn: Scenario, dt: float, n: int, x: LoopState, command: Command,
+                k: Array | int, vc: Any = (), force: Array | None = None) -> LoopState:
+    """The plant alone over ``n`` RK4 steps of ``dt`` [s] from t = k·dt, with ``command`` (and
+    ``force``, :func:`plant_rate`) held: a zero-order hold over n·dt."""
+
+    def body(i: Any, x_: LoopState) -> LoopState:
+        f = lambda t_, y_: (plant_rate(scn, t_, y_, command, vc, force), None)
+        return rk4_step(f, (k + i) * dt, x_, dt, with_aux=False)[0]
+
+    return jax.lax.fori_loop(0, n, body, x)
+
+
+def constant_current(scn: Scenario) -> Any:
+    """V_c [m/s, NED] of a constant current (``()`` in still water); a Gauss–Markov current,
+    which evolves with the simulator's step, raises ``ValueError``."""
+    if scn.current is not None and scn.current.varies:
+        raise ValueError("a Gauss-Markov current is not supported here (constant currents "
+                         "only): it evolves with the simulator's own step")
+    return scn.current.initial() if scn.current is not None else ()
+
+
 def plant_period(scn: Scenario, cfg: SimConfig, x: LoopState, command: Command,
                  k: Array | int) -> LoopState:
     """The plant alone over one control period from step k (t = k·dt) with ``command`` held:
@@ -45,13 +80,4 @@ def plant_period(scn: Scenario, cfg: SimConfig, x: LoopState, command: Command,
     (``ctrl = obs = ()``). Still water or a constant current (a Gauss–Markov current evolves
     with the simulator's step and is refused here). Compile it with ``jax.jit(...,
     static_argnums=1)``."""
-    if scn.current is not None and scn.current.varies:
-        raise ValueError("plant_period: a Gauss-Markov current is not supported (constant only)")
-    vc = scn.current.initial() if scn.current is not None else ()
-    meas = jnp.zeros(2 * type(scn.vehicle).n_dof()) if scn.sensors is not None else ()
-
-    def body(i: Any, x_: LoopState) -> LoopState:
-        f = lambda t_, y_: closed_loop(scn, t_, y_, vc=vc, meas=meas, held=command)
-        return rk4_step(f, (k + i) * cfg.dt, x_, cfg.dt, with_aux=False)[0]
-
-    return jax.lax.fori_loop(0, cfg.control_every, body, x)
+    return plant_steps(scn, cfg.dt, cfg.control_every, x, command, k, constant_current(scn))

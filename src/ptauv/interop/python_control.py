@@ -1,0 +1,397 @@
+"""ptauv's vehicles and controllers as python-control input/output systems
+(``pip install 'ptauv[control]'``; ``docs/python_control.md``).
+
+- :func:`plant_system`: a scenario's plant — actuators (saturation, per-DOF faults or thrusters)
+  and vehicle, pushed by the scenario's disturbance or by a disturbance input — as a
+  ``control.NonlinearIOSystem``: states η, ν (and the developed thrust with thrust dynamics),
+  inputs the commanded τ_c (and optionally the disturbance), outputs the measurement [η, ν].
+  Continuous (dt = 0), or sampled with a zero-order hold over ``period`` (RK4 substeps of the
+  simulator's step inside: python-control's ``interconnect`` does not mix continuous and
+  discrete systems).
+- :func:`controller_system`: the scenario's discrete controller
+  (:class:`~ptauv.control.discrete.DiscreteController`, dt = the control period): inputs the
+  measurement and the reference, output τ_c; :func:`reference_system` gives the reference.
+- :func:`closed_loop_system`: the three interconnected by signal name, with the initial state
+  and time points of the scenario's sampled run.
+- :func:`plant_jacobian`, :func:`linearize`: the plant's exact (JAX) Jacobians;
+  :func:`tracking_error_system`, :func:`tracking_error_jacobian`: the tracking-error dynamics
+  linearised along the reference; :func:`lqr_controller`: an LQR design of them as a
+  :class:`~ptauv.control.controllers.linear.LinearStateFeedback` block.
+
+Signal names: the vehicle's η and ν names (``x, y, z, theta, psi, u, v, w, q, r`` for the
+paper's vehicle), ``tau_<ν name>`` for τ_c [N, N·m, body frame], ``d_<ν name>`` for the
+disturbance input, ``<η name>_d``, ``<η name>_d_dot``, ``<η name>_d_ddot`` for the reference.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.flatten_util import ravel_pytree
+
+from ..blocks import ParameterError
+from ..control.controllers.linear import LinearStateFeedback
+from ..control.discrete import Command, actuate, init, start, step
+from ..model.plant import tracking_error_rate
+from ..sim.config import SimConfig
+from ..sim.dynamics import initial_state, true_measurement
+from ..sim.sampled import constant_current, discrete_controller, plant_rate, plant_steps
+from ..sim.scenario import Scenario
+from ..sim.state import LoopState
+
+DISTURBANCE_MODES = ("scenario", "input")
+"""``plant_system(disturbance=...)``: the scenario's own d(t), or d as an input signal (the
+scenario's disturbance then off)."""
+
+
+def _control() -> Any:
+    try:
+        import control
+    except ImportError as exc:  # pragma: no cover - the extra is installed in the tests
+        raise ImportError("ptauv.interop.python_control needs python-control: "
+                          "pip install 'ptauv[control]'") from exc
+    return control
+
+
+# -- names --------------------------------------------------------------------------------------
+def measurement_names(scn: Scenario) -> list[str]:
+    """The plant's outputs and the controller's measurement inputs: η names, then ν names."""
+    return list(type(scn.vehicle).measurement_names())
+
+
+def force_names(scn: Scenario, prefix: str = "tau") -> list[str]:
+    """``tau_u, tau_v, …``: one body-frame force/moment per ν component."""
+    return [f"{prefix}_{b}" for b in type(scn.vehicle).body_names]
+
+
+def reference_names(scn: Scenario) -> list[str]:
+    """``x_d, …, x_d_dot, …, x_d_ddot, …``: η_d, η̇_d, η̈_d in the vehicle's DOF order."""
+    dofs = type(scn.vehicle).dof_names
+    return ([f"{d}_d" for d in dofs] + [f"{d}_d_dot" for d in dofs]
+            + [f"{d}_d_ddot" for d in dofs])
+
+
+def _state_names(scn: Scenario) -> list[str]:
+    names = measurement_names(scn)
+    th = scn.thrusters
+    if th is not None and th.dynamics:
+        names += [f"thrust_{j}" for j in range(th.n)]
+    return names
+
+
+# -- checks -------------------------------------------------------------------------------------
+def _check_plant_scenario(scn: Scenario, disturbance: str) -> None:
+    if disturbance not in DISTURBANCE_MODES:
+        raise ParameterError("disturbance", disturbance, f"one of {list(DISTURBANCE_MODES)}")
+    if scn.sensors is not None:
+        raise ParameterError("sensors", "set", "no [sensors] table", "the plant system outputs "
+                             "the true [η, ν]; a sensor model would be silently left out")
+    try:
+        constant_current(scn)
+    except ValueError as exc:
+        raise ParameterError("current.time_constant", "a Gauss-Markov current",
+                             "a constant current (or none)", str(exc)) from None
+
+
+def _steps(period: float, dt: float) -> int:
+    if not (isinstance(dt, (int, float)) and dt > 0 and np.isfinite(dt)):
+        raise ParameterError("dt", dt, "a step > 0 [s]")
+    if not (isinstance(period, (int, float)) and period > 0 and np.isfinite(period)):
+        raise ParameterError("period", period, "a sample period > 0 [s]")
+    n = round(period / dt)
+    if n < 1 or abs(n * dt - period) > 1e-9 * period:
+        raise ParameterError("period", period, f"a whole multiple of dt = {dt:g} s")
+    return n
+
+
+# -- compiled pieces (the scenario is an argument: same structure, one program) ----------------
+def _held(scn: Scenario, tau_c: Any, t: Any) -> Command:
+    """The command the plant's actuators receive: τ_c, saturated (and allocated) at t."""
+    box, applied, f = actuate(tau_c, scn.actuator.tau_max, scn.thrusters, t)
+    return Command(tau_c, box, applied, f, jnp.zeros_like(tau_c), {})
+
+
+def _plant(scn: Scenario, z: Any) -> LoopState:
+    n = type(scn.vehicle).n_dof()
+    thr = z[2 * n:] if scn.thrusters is not None and scn.thrusters.dynamics else ()
+    return LoopState(z[:n], z[n:2 * n], (), (), thr)
+
+
+def _flat(X: LoopState) -> Any:
+    parts = [X.eta, X.nu] + ([X.thr] if not isinstance(X.thr, tuple) else [])
+    return jnp.concatenate(parts)
+
+
+def _split(scn: Scenario, u: Any) -> tuple[Any, Any]:
+    n = type(scn.vehicle).n_dof()
+    return u[:n], (u[n:2 * n] if u.shape[-1] > n else None)
+
+
+@jax.jit
+def _rate(scn: Scenario, t: Any, z: Any, u: Any) -> Any:
+    tau, d = _split(scn, u)
+    return _flat(plant_rate(scn, t, _plant(scn, z), _held(scn, tau, t), constant_current(scn),
+                            d))
+
+
+@jax.jit
+def _output(scn: Scenario, z: Any) -> Any:
+    return true_measurement(scn, _plant(scn, z), constant_current(scn))
+
+
+def _zoh(scn: Scenario, dt: float, n: int, k: Any, z: Any, u: Any) -> Any:
+    tau, d = _split(scn, u)
+    X = plant_steps(scn, dt, n, _plant(scn, z), _held(scn, tau, k * dt), k,
+                    constant_current(scn), d)
+    return _flat(X)
+
+
+_zoh_jit = jax.jit(_zoh, static_argnums=(1, 2))
+
+
+def _without_disturbance(scn: Scenario) -> Scenario:
+    from ..model.disturbances import NoDisturbance
+
+    return dataclasses.replace(scn, disturbance=NoDisturbance())
+
+
+# -- systems ------------------------------------------------------------------------------------
+def plant_system(scn: Scenario, *, period: float | None = None, dt: float = 1e-3,
+                 disturbance: str = "scenario", name: str = "plant") -> Any:
+    """The scenario's plant (actuators + vehicle) as a ``control.NonlinearIOSystem``.
+
+    States: η [m, rad; NED], ν [m/s, rad/s; body; relative to the water with a current] and,
+    with thrust dynamics, the thrust each thruster develops [N]. Inputs: τ_c (``tau_*``, the
+    commanded body-frame force before saturation [N, N·m]; the plant saturates it, applies the
+    per-DOF faults or allocates it to the thrusters at the sample time, as the simulator does)
+    and, with ``disturbance="input"``, the disturbance d (``d_*``, body frame [N, N·m]; the
+    scenario's own disturbance is then off). Outputs: the measurement [η, ν] (ν over ground).
+
+    ``period=None``: continuous time (dt = 0 for python-control). ``period=T``: sampled with a
+    zero-order hold, x_{k+1} = the plant after T/``dt`` RK4 steps of ``dt`` [s] with the inputs
+    held (the simulator's own sampled plant, :func:`ptauv.sim.sampled.plant_steps`).
+    Refused (:class:`~ptauv.blocks.ParameterError`): a ``[sensors]`` table, a Gauss–Markov
+    current, an unknown ``disturbance`` mode, a period that is not a whole multiple of dt."""
+    ct = _control()
+    _check_plant_scenario(scn, disturbance)
+    model = _without_disturbance(scn) if disturbance == "input" else scn
+    inputs = force_names(scn) + (force_names(scn, "d") if disturbance == "input" else [])
+    x0 = np.asarray(ravel_plant(scn))
+    common = dict(inputs=inputs, outputs=measurement_names(scn), states=_state_names(scn),
+                  name=name)
+    out = lambda t, x, u, params: np.asarray(_output(model, jnp.asarray(x)))  # noqa: E731
+    if period is None:
+        def upd(t: float, x: Any, u: Any, params: Any) -> Any:
+            return np.asarray(_rate(model, jnp.asarray(float(t)), jnp.asarray(x),
+                                    jnp.asarray(u, dtype=float)))
+
+        sys_ = ct.nlsys(upd, out, dt=0, **common)
+    else:
+        n = _steps(period, dt)
+
+        def upd(t: float, x: Any, u: Any, params: Any) -> Any:
+            k = round(float(t) / dt)  # the simulator's step count at the sample: t = k·dt
+            return np.asarray(_zoh_jit(model, dt, n, jnp.asarray(k), jnp.asarray(x),
+                                       jnp.asarray(u, dtype=float)))
+
+        sys_ = ct.nlsys(upd, out, dt=float(period), **common)
+    sys_.ptauv_initial_state = x0  # the scenario's initial plant state (η0, ν0, thrust 0)
+    return sys_
+
+
+def ravel_plant(scn: Scenario) -> Any:
+    """The scenario's initial plant state as the flat vector :func:`plant_system` uses."""
+    return _flat(initial_state(scn)._replace(ctrl=(), obs=()))
+
+
+def _sample_k(t: float, cfg: SimConfig) -> int:
+    return round(float(t) / cfg.dt)
+
+
+def reference_system(scn: Scenario, cfg: SimConfig, *, name: str = "reference") -> Any:
+    """The scenario's reference (η_d, η̇_d, η̈_d) [η frame] as a static discrete system (no
+    state, no input; dt = ``cfg.control_period``), evaluated at the simulator's sample times
+    k·dt."""
+    ct = _control()
+    _require_period(cfg)
+
+    @jax.jit
+    def ref(s: Scenario, k: Any) -> Any:
+        return jnp.concatenate(s.vehicle.lift_reference(s.reference(k * cfg.dt), s.reference))
+
+    out = lambda t, x, u, params: np.asarray(ref(scn, jnp.asarray(_sample_k(t, cfg))))  # noqa
+    return ct.nlsys(None, out, inputs=0, outputs=reference_names(scn), dt=cfg.control_period,
+                    name=name)
+
+
+def _require_period(cfg: SimConfig) -> None:
+    if cfg.control_period is None:
+        raise ParameterError("simulation.control_period", None, "a sample period T > 0 [s]",
+                             "the controller system is discrete-time")
+
+
+class _Memo:
+    """One cached :func:`~ptauv.control.discrete.step` per (t, state, input): python-control
+    asks for the output and the update of the same sample separately."""
+
+    def __init__(self) -> None:
+        self.key: Any = None
+        self.value: Any = None
+
+
+def controller_system(scn: Scenario, cfg: SimConfig, *, name: str = "controller") -> Any:
+    """The scenario's discrete controller (controller + implementable observer + the
+    controller's model, :func:`ptauv.sim.sampled.discrete_controller`) as a discrete
+    ``control.NonlinearIOSystem`` with dt = ``cfg.control_period``: inputs the measurement
+    [η, ν] then the reference (η_d, η̇_d, η̈_d); output τ_c (``tau_*``, [N, N·m], body frame,
+    before saturation; with ``control_delay`` the previous sample's); states the controller's
+    and observer's own states, flattened. The update is one
+    :func:`~ptauv.control.discrete.step` at the simulator's sample time k·dt.
+    ``ptauv_initial_state`` holds :func:`~ptauv.control.discrete.init` at the scenario's
+    initial state and t = 0. At t = 0 from exactly that state the update is
+    :func:`~ptauv.control.discrete.start` (init from the measurement received, then the first
+    step, compiled together) as in the simulator: a separately compiled init can leave PT
+    backstepping's filter error at 1e-17 instead of 0, which its |σ|^p terms turn into a
+    1e-6 N difference in the first command (docs/discrete.md)."""
+    ct = _control()
+    _require_period(cfg)
+    dc = discrete_controller(scn, cfg)
+    n = type(scn.vehicle).n_dof()
+    y0 = true_measurement(scn, initial_state(scn), constant_current(scn))
+    ref0 = scn.vehicle.lift_reference(scn.reference(0 * cfg.dt), scn.reference)
+    z0, unravel = ravel_pytree(init(dc, y0, ref0, 0.0))
+    memo = _Memo()
+
+    def evaluate(t: float, z: Any, u: Any) -> Any:
+        key = (float(t), np.asarray(z).tobytes(), np.asarray(u).tobytes())
+        if memo.key != key:
+            u = jnp.asarray(u, dtype=float)
+            ref = (u[2 * n:3 * n], u[3 * n:4 * n], u[4 * n:5 * n])
+            k = _sample_k(t, cfg)
+            t_k = jnp.asarray(k) * cfg.dt
+            if k == 0 and np.array_equal(z, z0):  # the first sample, as the simulator does it
+                cmd, new = start(dc, u[:2 * n], ref, t_k)
+            else:
+                cmd, new = step(dc, unravel(jnp.asarray(z)), u[:2 * n], ref, t_k)
+            memo.key, memo.value = key, (np.asarray(cmd.tau), np.asarray(ravel_pytree(new)[0]))
+        return memo.value
+
+    sys_ = ct.nlsys(lambda t, z, u, params: evaluate(t, z, u)[1],
+                    lambda t, z, u, params: evaluate(t, z, u)[0],
+                    inputs=measurement_names(scn) + reference_names(scn),
+                    outputs=force_names(scn), states=[f"z{i}" for i in range(z0.size)],
+                    dt=cfg.control_period, name=name)
+    sys_.ptauv_initial_state = np.asarray(z0)
+    return sys_
+
+
+class ClosedLoop(NamedTuple):
+    """:func:`closed_loop_system`'s result: the interconnected discrete system, its initial
+    state (plant, then controller) and the sample times 0, T, …, t_final [s]."""
+
+    system: Any
+    initial_state: np.ndarray
+    timepts: np.ndarray
+
+
+def closed_loop_system(scn: Scenario, cfg: SimConfig) -> ClosedLoop:
+    """Plant (sampled, ZOH over ``cfg.control_period`` with RK4 steps of ``cfg.dt``), discrete
+    controller and reference, closed by ``control.interconnect`` by signal name; outputs the
+    measurement and τ_c. ``control.input_output_response(cl.system, cl.timepts, 0,
+    cl.initial_state)`` reproduces ``ptauv.simulate(scn, cfg)`` at the samples
+    (``docs/python_control.md`` says to what tolerance)."""
+    ct = _control()
+    _require_period(cfg)
+    plant = plant_system(scn, period=cfg.control_period, dt=cfg.dt)
+    ctrl = controller_system(scn, cfg)
+    sys_ = ct.interconnect([plant, ctrl, reference_system(scn, cfg)], inplist=[],
+                           outlist=measurement_names(scn) + force_names(scn),
+                           outputs=measurement_names(scn) + force_names(scn),
+                           name="closed_loop")
+    n = round(cfg.t_final / cfg.control_period)
+    return ClosedLoop(sys_, np.concatenate([plant.ptauv_initial_state,
+                                            ctrl.ptauv_initial_state]),
+                      np.arange(n + 1) * cfg.control_period)
+
+
+# -- Jacobians ----------------------------------------------------------------------------------
+def plant_jacobian(scn: Scenario, x: Any, u: Any, t: float = 0.0, *,
+                   disturbance: str = "scenario") -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) = (∂ẋ/∂x, ∂ẋ/∂u) of the continuous :func:`plant_system` at (t, x, u), exact
+    (forward-mode JAX). At a saturated input component the saturation's slope is 0."""
+    _check_plant_scenario(scn, disturbance)
+    model = _without_disturbance(scn) if disturbance == "input" else scn
+    t_, x_, u_ = jnp.asarray(float(t)), jnp.asarray(x, dtype=float), jnp.asarray(u, dtype=float)
+    A, B = jax.jacfwd(lambda a, b: _rate(model, t_, a, b), argnums=(0, 1))(x_, u_)
+    return np.asarray(A), np.asarray(B)
+
+
+def linearize(scn: Scenario, x: Any, u: Any, t: float = 0.0, *,
+              disturbance: str = "scenario") -> Any:
+    """The continuous plant linearised at (t, x, u) as a ``control.StateSpace`` with the
+    plant's signal names, from the exact Jacobians (:func:`plant_jacobian`; the output map's
+    too)."""
+    ct = _control()
+    A, B = plant_jacobian(scn, x, u, t, disturbance=disturbance)
+    model = _without_disturbance(scn) if disturbance == "input" else scn
+    C = np.asarray(jax.jacfwd(lambda a: _output(model, a))(jnp.asarray(x, dtype=float)))
+    ninputs = B.shape[1]
+    inputs = force_names(scn) + (force_names(scn, "d") if disturbance == "input" else [])
+    return ct.ss(A, B, C, np.zeros((C.shape[0], ninputs)), inputs=inputs,
+                 outputs=measurement_names(scn), states=_state_names(scn), name="plant_lin")
+
+
+def _error_names(scn: Scenario) -> list[str]:
+    dofs = type(scn.vehicle).dof_names
+    return [f"e_{d}" for d in dofs] + [f"de_{d}" for d in dofs]
+
+
+@jax.jit
+def _error_rate(scn: Scenario, t: Any, x: Any, u: Any) -> Any:
+    ref = scn.vehicle.lift_reference(scn.reference(t), scn.reference)
+    return tracking_error_rate(scn.control_model(), ref, x, u)
+
+
+def tracking_error_system(scn: Scenario, *, name: str = "tracking_error") -> Any:
+    """The tracking-error dynamics of the controller's model along the scenario's reference as
+    a continuous, time-varying ``control.NonlinearIOSystem``: states [e; ė] (``e_*``, ``de_*``;
+    e = η − η_d, ė = J(η)ν − η̇_d, η frame), inputs δτ (``dtau_*``) with τ = τ_ff + δτ
+    (:func:`ptauv.model.plant.tracking_error_rate`), outputs the states. [e; ė] = 0, δτ = 0 is
+    its equilibrium at every t, so ``control.linearize(sys, 0, 0, t=t)`` is meaningful."""
+    ct = _control()
+    names = _error_names(scn)
+    return ct.nlsys(lambda t, x, u, params: np.asarray(_error_rate(
+        scn, jnp.asarray(float(t)), jnp.asarray(x, dtype=float), jnp.asarray(u, dtype=float))),
+        lambda t, x, u, params: x, inputs=force_names(scn, "dtau"), outputs=names, states=names,
+        dt=0, name=name)
+
+
+def tracking_error_jacobian(scn: Scenario, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of :func:`tracking_error_system` at [e; ė] = 0, δτ = 0 and time t [s], exact."""
+    n = type(scn.vehicle).n_dof()
+    A, B = jax.jacfwd(lambda a, b: _error_rate(scn, jnp.asarray(float(t)), a, b),
+                      argnums=(0, 1))(jnp.zeros(2 * n), jnp.zeros(n))
+    return np.asarray(A), np.asarray(B)
+
+
+def lqr_controller(scn: Scenario, Q: Any, R: Any, t: float = 0.0
+                   ) -> tuple[LinearStateFeedback, np.ndarray]:
+    """``control.lqr`` on the tracking-error dynamics linearised at time t [s]
+    (:func:`tracking_error_jacobian`; Q on [e; ė], R on δτ): the gain as a
+    :class:`~ptauv.control.controllers.linear.LinearStateFeedback` block (K = [K_p K_d]) and
+    the closed-loop eigenvalues of the design point."""
+    ct = _control()
+    A, B = tracking_error_jacobian(scn, t)
+    n = B.shape[1]
+    Q, R = np.asarray(Q, dtype=float), np.asarray(R, dtype=float)
+    if Q.shape != (2 * n, 2 * n):
+        raise ParameterError("Q", f"an array of shape {Q.shape}", f"a {2 * n} × {2 * n} matrix")
+    if R.shape != (n, n):
+        raise ParameterError("R", f"an array of shape {R.shape}", f"a {n} × {n} matrix")
+    K, _, E = ct.lqr(A, B, Q, R)
+    K = np.asarray(K)
+    return LinearStateFeedback(kp=K[:, :n], kd=K[:, n:]), np.asarray(E)
