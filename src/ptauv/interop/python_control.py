@@ -93,8 +93,8 @@ def _check_plant_scenario(scn: Scenario, disturbance: str) -> None:
     try:
         constant_current(scn)
     except ValueError as exc:
-        raise ParameterError("current.time_constant", "a Gauss-Markov current",
-                             "a constant current (or none)", str(exc)) from None
+        raise ParameterError("current.model", "gauss_markov",
+                             "constant (or no [current])", str(exc)) from None
 
 
 def _steps(period: float, dt: float) -> int:

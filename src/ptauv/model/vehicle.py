@@ -99,7 +99,8 @@ def check_length(field: str, value: Any, vehicle: Any, scalar_ok: bool = False,
     if shape[-1:] == (n,) or (scalar_ok and shape in ((), tuple(batch))):
         return
     shown = value if isinstance(value, (list, tuple)) or not hasattr(value, "shape") else (
-        np.asarray(value) if not hasattr(value, "aval") else f"an array of shape {shape}")
+        np.asarray(value) if not hasattr(value, "aval") and len(shape) < 2
+        else f"an array of shape {shape}")
     raise ParameterError(field, shown, f"{n} values, one per DOF of the {dof_info(vehicle)} "
                          "vehicle" + (" (or one for every DOF)" if scalar_ok else ""))
 
