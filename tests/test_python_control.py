@@ -203,3 +203,15 @@ def test_adapter_inputs_are_validated_by_name():
     with pytest.raises(ParameterError, match="simulation.control_period"):  # the oracle
         controller_system(dataclasses.replace(scn, observer=PaperObserver()),
                           ptauv.SimConfig(t_final=1.0, control_period=0.02))
+
+
+def test_the_lqr_design_example_runs_and_says_what_the_docs_say(capsys):
+    import pathlib
+    import runpy
+
+    path = pathlib.Path(__file__).parents[1] / "examples" / "lqr_design.py"
+    runpy.run_path(str(path), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "max |ΔA| = 1.9e-05" in out  # docs/python_control.md quotes these numbers
+    assert "over one revolution: -1.978 1/s" in out
+    assert "the block's default gains are this design (to 6 significant digits): True" in out
