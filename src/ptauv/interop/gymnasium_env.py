@@ -106,8 +106,11 @@ def _spec(base: ScenarioSpec, action: str, control_period: float | None,
     horizon = t_final if t_final is not None else cfg.t_final
     # SimConfig's own checks name the field: a period that is a whole number of steps dt, a
     # horizon > 0 and a whole number of periods
-    sim = SimConfig(dt=cfg.dt, t_final=horizon, log_interval=period, control_period=period,
+    sim = SimConfig(dt=cfg.dt, t_final=horizon, log_interval=cfg.dt, control_period=period,
                     pitch_limit_deg=cfg.pitch_limit_deg)
+    if abs(round(sim.t_final / period) * period - sim.t_final) > 1e-9 * sim.t_final:
+        raise ParameterError("t_final", sim.t_final, f"a whole multiple of the environment's "
+                             f"step control_period = {period:g} s")
     n = type(scn.vehicle).n_dof()
     s = np.broadcast_to(np.asarray(DEFAULT_ERROR_SCALE if error_scale is None else error_scale,
                                    dtype=float), (n,)) if np.ndim(error_scale) == 0 else \
