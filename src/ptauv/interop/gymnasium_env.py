@@ -15,6 +15,7 @@ The dynamics are :mod:`.gym_core`'s (the simulator's sampled plant)."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from pathlib import Path
 from typing import Any
@@ -45,7 +46,20 @@ DEFAULT_EFFORT_WEIGHT = 0.01
 _reset = jax.jit(core.reset, static_argnums=1)
 _observe = jax.jit(core.observe, static_argnums=1)
 _step = jax.jit(core.step, static_argnums=1)
-_vstep = jax.jit(core.step_autoreset, static_argnums=2)
+
+
+@functools.lru_cache(maxsize=16)
+def _vstep_for(treedef: Any, spec: core.Spec) -> Any:
+    """The compiled batch step for one scenario structure, on the scenarios' leaves: a block
+    returned from a compiled call would be rebuilt (and re-validated) in Python at every call,
+    which costs more than the step itself; leaves keep JAX's C++ fast path."""
+
+    def f(scn: list[Any], nxt: list[Any], st: core.EnvState, action: Any) -> tuple[Any, ...]:
+        out = core.step_autoreset(treedef.unflatten(scn), treedef.unflatten(nxt), spec, st,
+                                  action)
+        return (jax.tree_util.tree_leaves(out[0]), *out[1:])
+
+    return jax.jit(f)
 _vreset = jax.jit(jax.vmap(core.reset, in_axes=(0, None)), static_argnums=1)
 _vobserve = jax.jit(jax.vmap(core.observe, in_axes=(0, None, 0)), static_argnums=1)
 
@@ -244,7 +258,7 @@ class AUVTrackingVectorEnv(VectorEnv):
         self.observation_space = gym.vector.utils.batch_space(proto.observation_space, num_envs)
         self.action_space = gym.vector.utils.batch_space(proto.action_space, num_envs)
         self.seed_ = self.episodes.default_seed
-        self._scn = self._next = self._state = None
+        self._scn = self._next = self._state = self._treedef = None
         self.episode_ids = np.zeros(num_envs, dtype=int)
         self._next_ids = np.zeros(num_envs, dtype=int)
         self._counter = 0
@@ -259,10 +273,13 @@ class AUVTrackingVectorEnv(VectorEnv):
         """Every copy starts a new episode (with ``seed``: episodes 0 … N−1 of that seed)."""
         if seed is not None:
             self.seed_, self._counter = int(seed), 0
-        self._scn, self.episode_ids = self._draw(self.num_envs)
-        self._next, self._next_ids = self._draw(self.num_envs)
-        self._state = _vreset(self._scn, self.spec_)
-        obs = np.asarray(_vobserve(self._scn, self.spec_, self._state))
+        scn, self.episode_ids = self._draw(self.num_envs)
+        nxt, self._next_ids = self._draw(self.num_envs)
+        self._state = _vreset(scn, self.spec_)
+        obs = np.asarray(_vobserve(scn, self.spec_, self._state))
+        # the batches are kept as leaves: rebuilding a Scenario re-validates it in Python
+        self._scn, self._treedef = jax.tree_util.tree_flatten(scn)
+        self._next = jax.tree_util.tree_leaves(nxt)
         return obs, {"episode": self.episode_ids.copy()}
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
@@ -273,8 +290,8 @@ class AUVTrackingVectorEnv(VectorEnv):
         if a.shape != self.action_space.shape:
             raise ParameterError("actions", f"an array of shape {a.shape}",
                                  f"shape {self.action_space.shape} in [-1, 1]")
-        self._scn, self._state, obs, rew, term, trunc, final = _vstep(
-            self._scn, self._next, self.spec_, self._state, a)
+        self._scn, self._state, obs, rew, term, trunc, final = _vstep_for(
+            self._treedef, self.spec_)(self._scn, self._next, self._state, a)
         term, trunc = np.asarray(term), np.asarray(trunc)
         done = term | trunc
         info: dict[str, Any] = {"episode": self.episode_ids.copy()}
@@ -284,8 +301,8 @@ class AUVTrackingVectorEnv(VectorEnv):
             idx = np.flatnonzero(done)
             self.episode_ids[idx] = self._next_ids[idx]
             fresh, ids = self._draw(len(idx))
-            self._next = jax.tree_util.tree_map(lambda old, new: _rows(old, idx, new),
-                                                self._next, fresh)
+            self._next = [_rows(old, idx, new) for old, new in
+                          zip(self._next, jax.tree_util.tree_leaves(fresh), strict=True)]
             self._next_ids[idx] = ids
         return np.asarray(obs), np.asarray(rew), term, trunc, info
 
@@ -329,6 +346,7 @@ class ControllerPolicy:
         cfg = SimConfig(dt=env.spec_.dt, t_final=env.period, log_interval=env.period,
                         control_period=env.period)
         self._dc, self._spec, self._scn = discrete_controller(scn, cfg), env.spec_, scn
+        self._mid, self._half = (np.asarray(v) for v in core.scale(scn, env.spec_))
         self._state, self._k = None, 0
 
     def __call__(self, obs: Any) -> np.ndarray:
@@ -343,9 +361,8 @@ class ControllerPolicy:
         else:
             cmd, self._state = control_step(self._dc, self._state, y, ref, t)
         self._k += 1
-        mid, half = (np.asarray(v) for v in core.scale(self._scn, self._spec))
         value = np.asarray(cmd.tau if self._spec.action == "force" else cmd.f)
-        return np.clip((value - mid) / half, -1.0, 1.0)
+        return np.clip((value - self._mid) / self._half, -1.0, 1.0)
 
 
 def register_envs() -> None:
