@@ -221,7 +221,7 @@ class AUVTrackingEnv(gym.Env):
         """An RGB frame (H, W, 3) of the horizontal path so far and the reference."""
         if self.render_mode != "rgb_array":
             return None
-        from ._render import path_frame
+        from .render import path_frame
 
         return path_frame(self.scenario, self.spec_, np.asarray(self._path))
 
