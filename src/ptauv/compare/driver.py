@@ -107,7 +107,7 @@ def run_compare(cmp: Comparison, out: str | Path, *, workers: int | None = None,
                 cluster.close()
     table = pd.concat(tables, ignore_index=True)
     table.to_parquet(out / "compare.parquet", index=False)
-    write_outputs(cmp, table, out, figures=figures)
+    write_outputs(cmp, table, out, figures=figures, log=log)
     write_provenance(out, start=start, inputs=[cmp.source] if Path(cmp.source).is_file() else [],
                      seeds={"seed": cmp.spec.seed}, extra={"compare_fingerprint": cmp.fingerprint,
                                                            "workers": environments})

@@ -123,17 +123,29 @@ def _within(row: pd.Series) -> str:
     return f"{row['within_bound']:.3f} [{row['within_lo']:.3f}, {row['within_hi']:.3f}]"
 
 
-def markdown_table(agg: pd.DataFrame) -> str:
-    """table.md: one row per controller × scenario; Monte Carlo cells show "median (worst)"."""
+def table_cells(agg: pd.DataFrame) -> tuple[list[str], list[list[str]], list[list[Any]]]:
+    """The results table (table.md, report.md, report.html): its header, one row of cells per
+    controller × scenario (Monte Carlo cells "median (worst)") and each cell's value to sort
+    by (the median; the fraction within the bound)."""
     head = ["scenario", "controller", "runs", "bound [s]", "within bound [95 % CI]", "settled",
             "failures"] + list(SHORT.values())
-    L = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    rows, values = [], []
     for _, r in agg.iterrows():
-        cells = [r["scenario"], r["controller"], str(r["runs"]),
-                 _fmt(r["bound_s"]) if np.isfinite(r["bound_s"]) else "no bound", _within(r),
-                 f"{r['settled_fraction']:.3g}", str(r["failures"])]
-        cells += [_cell(r, c) for c in SHORT]
-        L.append("| " + " | ".join(cells) + " |")
+        rows.append([r["scenario"], r["controller"], str(r["runs"]),
+                     _fmt(r["bound_s"]) if np.isfinite(r["bound_s"]) else "no bound",
+                     _within(r), f"{r['settled_fraction']:.3g}", str(r["failures"])]
+                    + [_cell(r, c) for c in SHORT])
+        values.append([r["scenario"], r["controller"], int(r["runs"]), float(r["bound_s"]),
+                       float(r["within_bound"]), float(r["settled_fraction"]),
+                       int(r["failures"])] + [float(r[f"{c}_median"]) for c in SHORT])
+    return head, rows, values
+
+
+def markdown_table(agg: pd.DataFrame) -> str:
+    """table.md: one row per controller × scenario; Monte Carlo cells show "median (worst)"."""
+    head, rows, _ = table_cells(agg)
+    L = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    L += ["| " + " | ".join(cells) + " |" for cells in rows]
     return "\n".join(L) + "\n"
 
 
@@ -204,8 +216,10 @@ def conditions(agg: pd.DataFrame, controllers: list[str], scenarios: list[str]) 
     return L
 
 
-def write_outputs(cmp: Any, table: pd.DataFrame, out: Path, figures: bool = True) -> None:
-    """table.md, table.csv, report.md and the figures of a finished comparison."""
+def write_outputs(cmp: Any, table: pd.DataFrame, out: Path, figures: bool = True,
+                  log: Any = print) -> None:
+    """table.md, table.csv, report.md, the figures and (with plotly) report.html of a finished
+    comparison."""
     controllers = list(cmp.controllers)
     scenarios = [s.label for s in cmp.scenarios]
     from ..sim.metrics import effective_tol
@@ -227,14 +241,9 @@ def write_outputs(cmp: Any, table: pd.DataFrame, out: Path, figures: bool = True
              "pair alone with `ptauv run DIR/scenarios/SCENARIO/CONTROLLER.toml` (nominal "
              "scenarios; for a Monte Carlo scenario that file is the centre of its sample).\n")
     L.append("## Scenarios\n")
-    L.append("| scenario | runs per controller | observer | control period [s] | horizon [s] "
-             "| description |\n|---|---|---|---|---|---|")
-    for s in cmp.scenarios:
-        spec = s.sweep.cells[0].spec
-        cp = spec.config.control_period
-        L.append(f"| {s.label} | {s.runs} | {spec.observer.kind} | "
-                 f"{'continuous' if cp is None else f'{cp:g}'} | {spec.config.t_final:g} | "
-                 f"{spec.description} |")
+    s_head, s_rows = scenario_cells(cmp)
+    L.append("| " + " | ".join(s_head) + " |\n" + "|---" * len(s_head) + "|")
+    L += ["| " + " | ".join(r) + " |" for r in s_rows]
     if any(s.sweep.cells[0].spec.config.precision == "float32" for s in cmp.scenarios):
         L.append("\nThe loop ran in **float32** (docs/precision.md): verdicts and settling "
                  "times as float64's to one log interval in the measured studies; the error "
@@ -255,6 +264,33 @@ def write_outputs(cmp: Any, table: pd.DataFrame, out: Path, figures: bool = True
         for p in figs:
             L.append(f"![{p.stem}]({p.relative_to(out).as_posix()})\n")
     (out / "report.md").write_text("\n".join(L))
+    from ..html_report import INSTALL_HINT, available
+
+    if available():
+        from .report_html import write_html
+
+        write_html(cmp, table, agg, out)
+    else:
+        log(INSTALL_HINT)
+
+
+def scenario_cells(cmp: Any) -> tuple[list[str], list[list[str]]]:
+    """The scenarios table of report.md and report.html."""
+    head = ["scenario", "runs per controller", "observer", "control period [s]", "horizon [s]",
+            "description"]
+    rows = []
+    for s in cmp.scenarios:
+        spec = s.sweep.cells[0].spec
+        cp = spec.config.control_period
+        rows.append([s.label, str(s.runs), spec.observer.kind,
+                     "continuous" if cp is None else f"{cp:g}", f"{spec.config.t_final:g}",
+                     spec.description])
+    return head, rows
+
+
+def legend() -> str:
+    """The results table's legend (table.md, report.md, report.html)."""
+    return _legend().strip()
 
 
 def _legend() -> str:

@@ -203,35 +203,61 @@ def run_falsify(fz: Falsification, out: Path, *, overwrite: bool = False,
         "timing": res["timing"],
     }
     (out / "falsify.json").write_text(json.dumps(summary, indent=2, default=float))
-    (out / "report.md").write_text(_report(fz, summary))
+    report = _report(fz, summary)
+    (out / "report.md").write_text(report)
+    from ..html_report import INSTALL_HINT, available
+
+    if available():
+        from .report_html import write_html
+
+        write_html(fz, summary, res["rows"], report, out)
+    else:
+        log(INSTALL_HINT)
     write_provenance(out, start=start, inputs=[fz.source, *fz.base.inputs],
                      seeds={"seed": fz.spec.seed})
     return summary
 
 
+def method_rows(s: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+    """The search-against-Monte-Carlo table of report.md and report.html."""
+    b, m, kind = s["search_best"], s["monte_carlo_best"], s["objective"]
+    head = ["method", "cost [simulations]", f"best {kind}" + (" ρ" if kind == "robustness"
+                                                              else "")]
+    if kind == "robustness":
+        head.append("max \\|e_i\\|/tol_i after the bound (ρ + 1)")
+
+    def cells(r: dict[str, Any]) -> list[str]:
+        v = r["objective"]
+        return [f"{v:.6g}"] + ([f"{v + 1:.3e}"] if kind == "robustness" else [])
+
+    rows = []
+    if b is not None:
+        phases = " + ".join(p for p, key in (("gradient", "gradient_iterations"),
+                                             ("CMA-ES", "cmaes_generations")) if s.get(key))
+        rows.append([f"search ({phases or 'nothing ran'})",
+                     f"{s['search_cost_simulations']:.0f} of {s['budget']}"] + cells(b))
+    rows.append(["Monte Carlo (uniform)", f"{s['monte_carlo_runs']}"] + cells(m))
+    return head, rows
+
+
+def coordinate_rows(s: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+    """The searched coordinates with their range and the worst case's value."""
+    w = s["monte_carlo_best"] if s["worst_from"] == "monte_carlo" else s["search_best"]
+    return (["coordinate", "low", "high", "worst"],
+            [[d["name"], f"{d['low']:g}", f"{d['high']:g}", f"{w[d['name']]:.6g}"]
+             for d in s["searched"]])
+
+
 def _report(fz: Falsification, s: dict[str, Any]) -> str:
     b, m = s["search_best"], s["monte_carlo_best"]
     kind = s["objective"]
+    head, rows = method_rows(s)
     lines = [f"# Falsification `{s['name']}`", "",
              f"Base `{s['base']}`; objective **{kind}**"
              + (f", scored for t ≥ {s['window_start_s']:g} s" if kind != "peak_input" else "")
              + f"; budget {s['budget']} simulations, batch {s['batch']}.", "",
-             "| method | cost [simulations] | best " + kind
-             + (" ρ | max \\|e_i\\|/tol_i after the bound (ρ + 1) |" if kind == "robustness"
-                else " |"),
-             "|---|---|---|" + ("---|" if kind == "robustness" else "")]
-
-    def cells(r: dict[str, Any]) -> str:
-        v = r["objective"]
-        return f"{v:.6g} |" + (f" {v + 1:.3e} |" if kind == "robustness" else "")
-
-    if b is not None:
-        phases = " + ".join(p for p, key in (("gradient", "gradient_iterations"),
-                                             ("CMA-ES", "cmaes_generations")) if s.get(key))
-        lines.append(f"| search ({phases or 'nothing ran'}) | "
-                     f"{s['search_cost_simulations']:.0f} of {s['budget']} | "
-                     + cells(b))
-    lines.append(f"| Monte Carlo (uniform) | {s['monte_carlo_runs']} | " + cells(m))
+             "| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
     lines.append("")
     if b is not None:
         diff = b["objective"] - m["objective"]
@@ -244,11 +270,10 @@ def _report(fz: Falsification, s: dict[str, Any]) -> str:
                      "The claim was **not** falsified within this budget (ρ ≤ 0 everywhere "
                      "searched); that is evidence, not proof.")
     lines += ["", f"Worst case ({s['worst_from']}): `worst.toml` (run it with `ptauv run`); "
-              f"re-run objective {s['worst_objective_rerun']:.6g}.", "",
-              "| coordinate | low | high | worst |", "|---|---|---|---|"]
-    w = m if s["worst_from"] == "monte_carlo" else b
-    for d in s["searched"]:
-        lines.append(f"| {d['name']} | {d['low']:g} | {d['high']:g} | {w[d['name']]:.6g} |")
+              f"re-run objective {s['worst_objective_rerun']:.6g}.", ""]
+    head, rows = coordinate_rows(s)
+    lines += ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
     t = s["timing"]
     how = ("measured" if fz.spec.gradient.cost == "measured" else
            f"as set in the file; measured here: {t.get('gradient_cost_measured', math.nan):.3g}")

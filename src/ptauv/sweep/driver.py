@@ -275,7 +275,7 @@ def finalize(sweep: Sweep, out: Path, log: Callable[[str], None] = print,
     if summary:
         from .report import write_summary
 
-        write_summary(sweep, table, out)
+        write_summary(sweep, table, out, log=log)
         log(f"wrote {out / 'runs.parquet'} ({len(table)} runs) and {out / 'summary.md'}")
     return table
 

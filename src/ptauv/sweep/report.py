@@ -13,7 +13,7 @@ from ..frames import dofs_in_table
 from ..plots.sweep import dependence, ratio_histogram, saturation
 
 
-def _cell_label(row: pd.Series, grid_cols: list[str]) -> str:
+def cell_label(row: pd.Series, grid_cols: list[str]) -> str:
     return ", ".join(f"{c[5:]}={row[c]}" for c in grid_cols) or "base"
 
 
@@ -36,8 +36,8 @@ def _within(sub: pd.DataFrame) -> str:
     return f"{frac:.3f} [{lo:.3f}, {hi:.3f}]"
 
 
-def write_summary(sweep: Any, table: pd.DataFrame, out: Path) -> Path:
-    """DIR/summary.md with figures under DIR/figures/."""
+def write_summary(sweep: Any, table: pd.DataFrame, out: Path, log: Any = print) -> Path:
+    """DIR/summary.md with figures under DIR/figures/, and (with plotly) DIR/report.html."""
     out = Path(out)
     grid_cols = [c for c in table.columns if c.startswith("grid_")]
     figs = {
@@ -59,24 +59,10 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path) -> Path:
              + f"metrics on a {sweep.spec.log_interval} s grid (settling-time resolution). "
              f"Diverged or stopped runs: {int((~ok).sum())}.\n")
     L.append("## Fraction of runs within the predefined bound\n")
-    L.append("| cell | runs | within bound (overall) | " +
-             " | ".join(f"within ({d})" for d in dofs) +
-             " | median ratio | max ratio | never settled | diverged |")
-    L.append("|---|" + "---|" * (6 + len(dofs)))
-    groups = table.groupby("cell")
-    for cell, sub in groups:
-        label = _cell_label(sub.iloc[0], grid_cols)
-        per = []
-        for d in dofs:
-            r = sub[f"ratio_{d}"].to_numpy(dtype=float)
-            per.append(f"{np.mean(np.isfinite(r) & (r <= 1.0)):.3f}")
-        r = sub["ratio_overall"].to_numpy(dtype=float)
-        fin = r[np.isfinite(r)]
-        L.append(f"| {cell}: {label} | {len(sub)} | {_within(sub)} | "
-                 + " | ".join(per) +
-                 f" | {np.median(fin) if fin.size else float('nan'):.3f} | "
-                 f"{fin.max() if fin.size else float('nan'):.3f} | "
-                 f"{int(np.sum(~np.isfinite(r)))} | {int((sub['status'] != 0).sum())} |")
+    head, rows = cell_rows(table, grid_cols, dofs)
+    L.append("| " + " | ".join(head) + " |")
+    L.append("|---|" + "---|" * (len(head) - 1))
+    L += ["| " + " | ".join(r) + " |" for r in rows]
     bounded = table[table["bound_s"].notna()]
     if len(bounded) == len(table):
         L.append(f"\nOverall: **{_within(table)}** of {len(table)} runs settle within their "
@@ -90,18 +76,10 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path) -> Path:
     L.append("## Worst runs\n")
     rerun = (f"ptauv sweep {shlex.quote(str(Path(sweep.source).resolve()))} --out "
              f"{shlex.quote(str(out.resolve()))}")
-    worst = table.assign(_key=table["ratio_overall"].fillna(np.inf)).sort_values(
-        ["_key", "run_id"], ascending=[False, True]).head(10)
-    L.append("| run id | status | overall settling / bound | initial pos / att error | max k "
-             "| max \\|τ_a\\| | max dist amp | re-run |")
-    L.append("|---|---|---|---|---|---|---|---|")
-    for _, row in worst.iterrows():
-        ratio = "never" if not np.isfinite(row["ratio_overall"]) else f"{row['ratio_overall']:.3f}"
-        status = {0: "ok", 1: "non-finite", 2: "pitch limit"}.get(int(row["status"]), "?")
-        L.append(f"| {row['run_id']} | {status} | {ratio} | {row['init_pos_error']:.3f} m / "
-                 f"{row['init_att_error']:.3f} rad | {row['fault_k_max']:.3f} | "
-                 f"{row['fault_tau_a_max']:.2f} | {row['dist_amp_max']:.2f} | "
-                 f"`{rerun} --only {row['run_id']}` |")
+    head, rows = worst_rows(table, rerun)
+    L.append("| " + " | ".join(head) + " |")
+    L.append("|---|" + "---|" * (len(head) - 1))
+    L += ["| " + " | ".join(r) + " |" for r in rows]
     L.append("\n## Saturation\n")
     L.append("| DOF | runs saturating | mean fraction of time saturated | max | median "
              "max\\|τ_c\\|/τ_max |\n|---|---|---|---|---|")
@@ -118,4 +96,54 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path) -> Path:
              "`fail_time` and `fail_quantity`.\n")
     path = out / "summary.md"
     path.write_text("\n".join(L))
+    from ..html_report import INSTALL_HINT, available
+
+    if available():
+        from .report_html import write_html
+
+        write_html(sweep, table, out, L[1:3] if sweep.spec.description else L[1:2])
+    else:
+        log(INSTALL_HINT)
     return path
+
+
+def cell_rows(table: pd.DataFrame, grid_cols: list[str], dofs: list[str]
+              ) -> tuple[list[str], list[list[str]]]:
+    """The per-cell table of summary.md and report.html: runs, the fraction within the bound
+    (overall and per DOF), the settling/bound ratios, never settled and diverged."""
+    head = (["cell", "runs", "within bound (overall)"] + [f"within ({d})" for d in dofs]
+            + ["median ratio", "max ratio", "never settled", "diverged"])
+    rows = []
+    for cell, sub in table.groupby("cell"):
+        label = cell_label(sub.iloc[0], grid_cols)
+        per = []
+        for d in dofs:
+            r = sub[f"ratio_{d}"].to_numpy(dtype=float)
+            per.append(f"{np.mean(np.isfinite(r) & (r <= 1.0)):.3f}")
+        r = sub["ratio_overall"].to_numpy(dtype=float)
+        fin = r[np.isfinite(r)]
+        rows.append([f"{cell}: {label}", str(len(sub)), _within(sub)] + per
+                    + [f"{np.median(fin) if fin.size else float('nan'):.3f}",
+                       f"{fin.max() if fin.size else float('nan'):.3f}",
+                       str(int(np.sum(~np.isfinite(r)))), str(int((sub["status"] != 0).sum()))])
+    return head, rows
+
+
+def worst_rows(table: pd.DataFrame, rerun: str | None, n: int = 10
+               ) -> tuple[list[str], list[list[str]]]:
+    """The worst runs (largest settling/bound ratio first; never settled first of all), as
+    summary.md and report.html list them; ``rerun``: the command prefix of the re-run column
+    (``None``: no column)."""
+    worst = table.assign(_key=table["ratio_overall"].fillna(np.inf)).sort_values(
+        ["_key", "run_id"], ascending=[False, True]).head(n)
+    head = ["run id", "status", "overall settling / bound", "initial pos / att error", "max k",
+            "max \\|τ_a\\|", "max dist amp"] + (["re-run"] if rerun is not None else [])
+    rows = []
+    for _, row in worst.iterrows():
+        ratio = "never" if not np.isfinite(row["ratio_overall"]) else f"{row['ratio_overall']:.3f}"
+        status = {0: "ok", 1: "non-finite", 2: "pitch limit"}.get(int(row["status"]), "?")
+        rows.append([row["run_id"], status, ratio, f"{row['init_pos_error']:.3f} m / "
+                     f"{row['init_att_error']:.3f} rad", f"{row['fault_k_max']:.3f}",
+                     f"{row['fault_tau_a_max']:.2f}", f"{row['dist_amp_max']:.2f}"]
+                    + ([f"`{rerun} --only {row['run_id']}`"] if rerun is not None else []))
+    return head, rows
