@@ -138,9 +138,7 @@ class Page:
                + "\n".join(self.parts)
                + f"<script>{_SORT_JS}</script></body></html>")
         path = Path(path)
-        tmp = path.with_suffix(".html.tmp")
-        tmp.write_text(doc, encoding="utf-8")
-        tmp.replace(path)
+        path.write_text(doc, encoding="utf-8")  # a name the output policy knows (no temp file)
         return path
 
 

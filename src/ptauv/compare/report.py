@@ -269,7 +269,7 @@ def write_outputs(cmp: Any, table: pd.DataFrame, out: Path, figures: bool = True
     if available():
         from .report_html import write_html
 
-        write_html(cmp, table, agg, out)
+        write_html(cmp, table, scenario_cells(cmp), table_cells(agg), legend(), METRICS, out)
     else:
         log(INSTALL_HINT)
 

@@ -12,12 +12,16 @@ import numpy as np
 import pandas as pd
 
 from ..html_report import Page, box_by_group, lines
-from .report import METRICS, legend, scenario_cells, table_cells
+
+Table = tuple[list[str], list[list[str]]]
 
 
-def write_html(cmp: Any, table: pd.DataFrame, agg: pd.DataFrame, out: Path) -> Path:
-    """Write DIR/report.html from the per-run ``table`` (with the derived columns) and its
-    aggregate ``agg`` (the rows of table.md)."""
+def write_html(cmp: Any, table: pd.DataFrame, scenarios: Table,
+               results: tuple[list[str], list[list[str]], list[list[Any]]], legend: str,
+               metrics: Any, out: Path) -> Path:
+    """Write DIR/report.html from the per-run ``table`` (with the derived columns), report.md's
+    scenarios and results tables (header, cells[, sort values]), its legend and the compared
+    ``metrics`` ((column, label, log scale), ``ptauv.compare.report.METRICS``)."""
     page = Page(f"Comparison {cmp.spec.name}")
     if cmp.spec.description:
         page.paragraph(cmp.spec.description)
@@ -27,15 +31,13 @@ def write_html(cmp: Any, table: pd.DataFrame, agg: pd.DataFrame, out: Path) -> P
                    "legend entry to hide or show a controller; drag to zoom, double-click to "
                    "reset.", note=True)
     page.heading("Scenarios")
-    head, rows = scenario_cells(cmp)
-    page.table(head, rows, table_id="scenarios")
+    page.table(*scenarios, table_id="scenarios")
     page.heading("Results")
-    head, rows, values = table_cells(agg)
-    page.table(head, rows, values, table_id="results")
-    page.paragraph(legend(), note=True)
+    page.table(*results, table_id="results")
+    page.paragraph(legend, note=True)
     scen = [s.label for s in cmp.scenarios]
     page.heading("Metrics, every run")
-    for col, label, log in METRICS:
+    for col, label, log in metrics:
         pts: dict[str, list[tuple[str, float, str]]] = {}
         for c in cmp.controllers:
             sub = table[table["controller_label"] == c]

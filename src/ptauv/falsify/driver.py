@@ -210,7 +210,8 @@ def run_falsify(fz: Falsification, out: Path, *, overwrite: bool = False,
     if available():
         from .report_html import write_html
 
-        write_html(fz, summary, res["rows"], report, out)
+        write_html(summary, res["rows"], report, method_rows(summary),
+                   coordinate_rows(summary), out)
     else:
         log(INSTALL_HINT)
     write_provenance(out, start=start, inputs=[fz.source, *fz.base.inputs],

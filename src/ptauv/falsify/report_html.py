@@ -11,13 +11,15 @@ from typing import Any
 import numpy as np
 
 from ..html_report import Page, plain
-from .driver import coordinate_rows, method_rows
+
+Table = tuple[list[str], list[list[str]]]
 
 
-def write_html(fz: Any, s: dict[str, Any], history: list[dict[str, Any]], report: str,
-               out: Path) -> Path:
+def write_html(s: dict[str, Any], history: list[dict[str, Any]], report: str, methods: Table,
+               coordinates: Table, out: Path) -> Path:
     """Write DIR/report.html from the summary ``s`` (falsify.json), the history rows
-    (history.csv) and report.md's text (its prose lines become the page's paragraphs)."""
+    (history.csv), report.md's text (its prose lines become the page's paragraphs) and its two
+    tables (header, cells)."""
     import plotly.graph_objects as go
 
     page = Page(f"Falsification {s['name']}")
@@ -25,13 +27,11 @@ def write_html(fz: Any, s: dict[str, Any], history: list[dict[str, Any]], report
              if ln.strip() and not ln.startswith(("|", "!", "#"))]
     page.paragraph(prose[0])
     page.heading("Search against Monte Carlo")
-    head, rows = method_rows(s)
-    page.table(head, rows, table_id="methods")
+    page.table(*methods, table_id="methods")
     for line in prose[1:]:
         page.paragraph(line)
     page.heading("The worst case")
-    head, rows = coordinate_rows(s)
-    page.table(head, rows, table_id="coordinates")
+    page.table(*coordinates, table_id="coordinates")
     names = [d["name"] for d in s["searched"]]
     fig = go.Figure()
     best = -np.inf

@@ -101,7 +101,10 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path, log: Any = print) 
     if available():
         from .report_html import write_html
 
-        write_html(sweep, table, out, L[1:3] if sweep.spec.description else L[1:2])
+        names = {c: f"{c}: {cell_label(sub.iloc[0], grid_cols)}"
+                 for c, sub in table.groupby("cell")}
+        write_html(sweep, table, out, L[1:3] if sweep.spec.description else L[1:2],
+                   cell_rows(table, grid_cols, dofs), worst_rows(table, None), names)
     else:
         log(INSTALL_HINT)
     return path

@@ -11,9 +11,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..frames import dofs_in_table
 from ..html_report import Page, scatter
-from .report import cell_label, cell_rows, worst_rows
 
 _RUN_COLUMNS = (("run_id", "run id"), ("status", "status"), ("ratio_overall",
                 "settling / bound"), ("settling_overall_s", "settling [s]"),
@@ -29,23 +27,23 @@ def _num(v: Any) -> str:
     return f"{x:.4g}"
 
 
-def write_html(sweep: Any, table: pd.DataFrame, out: Path, intro: list[str]) -> Path:
-    """Write DIR/report.html; ``intro``: summary.md's description and run-count lines."""
+def write_html(sweep: Any, table: pd.DataFrame, out: Path, intro: list[str],
+               cells_table: tuple[list[str], list[list[str]]],
+               worst_table: tuple[list[str], list[list[str]]], names: dict[Any, str]) -> Path:
+    """Write DIR/report.html; ``intro``: summary.md's description and run-count lines;
+    ``cells_table``, ``worst_table``: its per-cell and worst-runs tables (header, cells);
+    ``names``: each grid cell's label."""
     grid_cols = [c for c in table.columns if c.startswith("grid_")]
-    dofs = dofs_in_table(table.columns)
     page = Page(f"Sweep {sweep.spec.name}")
     for line in intro:
         page.paragraph(line.strip())
     page.paragraph("Click a column header to sort; click a legend entry to hide or show a "
                    "cell; drag to zoom, double-click to reset.", note=True)
     page.heading("Fraction of runs within the predefined bound")
-    head, rows = cell_rows(table, grid_cols, dofs)
-    page.table(head, rows, table_id="cells")
+    page.table(*cells_table, table_id="cells")
     page.heading("Worst runs")
-    head, rows = worst_rows(table, None)
-    page.table(head, rows, table_id="worst")
+    page.table(*worst_table, table_id="worst")
     cells = {c: sub for c, sub in table.groupby("cell")}
-    names = {c: f"{c}: {cell_label(sub.iloc[0], grid_cols)}" for c, sub in cells.items()}
     for x, label in (("init_pos_error", "initial position error [m]"),
                      ("fault_k_max", "largest loss of effectiveness k")):
         groups = {}
