@@ -215,3 +215,23 @@ def test_the_lqr_design_example_runs_and_says_what_the_docs_say(capsys):
     assert "max |ΔA| = 1.9e-05" in out  # docs/python_control.md quotes these numbers
     assert "over one revolution: -1.978 1/s" in out
     assert "the block's default gains are this design (to 6 significant digits): True" in out
+
+
+@pytest.mark.slow
+def test_the_six_dof_bluerov2_plant_with_thrusters():
+    """Any shipped vehicle: the BlueROV2 Heavy (6 DOF, 8 thrusters allocated inside the plant)
+    has its own signal names, and its exact Jacobian agrees with finite differences."""
+    scn = ptauv.load_scenario("bluerov2_heavy").scenario
+    sys_ = plant_system(scn)
+    assert sys_.output_labels == ["x", "y", "z", "phi", "theta", "psi",
+                                  "u", "v", "w", "p", "q", "r"]
+    assert sys_.input_labels == [f"tau_{b}" for b in "uvwpqr"]
+    x = np.r_[np.asarray(scn.eta0), 0.2, -0.1, 0.05, 0.02, -0.03, 0.1]
+    u = np.array([5.0, -3.0, 2.0, 0.5, -0.4, 0.3])  # inside what the thrusters can deliver
+    A, B = plant_jacobian(scn, x, u, 3.0)
+    fd = control.linearize(sys_, x, u, t=3.0)
+    assert np.abs(fd.A - A).max() < 5e-5 * np.abs(A).max()
+    assert np.abs(fd.B - B).max() < 1e-5 * np.abs(B).max()
+    # inside the thrusters' envelope the allocation delivers τ: B is M⁻¹ in the ν rows
+    M_inv = np.stack([np.asarray(scn.vehicle.M_inv_mul(e)) for e in jnp.eye(6)], 1)
+    np.testing.assert_allclose(B[6:], M_inv, rtol=1e-6, atol=1e-9)
