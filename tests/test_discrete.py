@@ -12,6 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _cases import thrusters_current_delay
 from typer.testing import CliRunner
 
 import ptauv
@@ -23,14 +24,8 @@ from ptauv.control import (
     LevantObserver,
     NoObserver,
     PaperObserver,
-    PTBackstepping,
-    PTSMObserver,
 )
 from ptauv.control.discrete import DiscreteController, init, start, step
-from ptauv.layout_file import load_layout
-from ptauv.model.actuators import FaultSchedule
-from ptauv.model.currents import OceanCurrent
-from ptauv.model.thrusters import ThrusterSystem
 from ptauv.scenario import ScenarioError, parse_scenario
 from ptauv.sim.dynamics import measured
 from ptauv.sim.results import simulate, simulate_batch
@@ -75,12 +70,7 @@ def test_plain_python_loop_reproduces_the_sampled_simulator(case):
         scn = _levant_case1()
         cfg = ptauv.SimConfig(t_final=6.0, log_interval=0.02, control_period=0.02)
     else:
-        base = _levant_case1()
-        scn = dataclasses.replace(
-            base, controller=PTBackstepping(), observer=PTSMObserver(),
-            actuator=dataclasses.replace(base.actuator, fault=FaultSchedule.healthy()),
-            thrusters=ThrusterSystem.from_layout(load_layout("auv8")),
-            current=OceanCurrent(velocity=(0.15, 0.26, 0.0)))
+        scn = thrusters_current_delay()
         cfg = ptauv.SimConfig(t_final=4.0, log_interval=0.05, control_period=0.05,
                               control_delay=True)
     etas, taus = _plain_loop(scn, cfg)

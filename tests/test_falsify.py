@@ -10,6 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 import pytest
+from _cases import STILL
 from typer.testing import CliRunner
 
 import ptauv
@@ -18,23 +19,6 @@ from ptauv.control import NDObserver
 from ptauv.falsify import CMAES, FalsifyError, Problem, falsify_from_dict, objective
 from ptauv.scenario import load_scenario
 from ptauv.sim.engine import simulate_pure
-
-STILL = """\
-name = "still"
-base = "case1_ic1_tc15_levant"
-[controller]
-kind = "none"
-[observer]
-kind = "none"
-[disturbance]
-kind = "none"
-[actuator.fault]
-k = [0.0, 0.0, 0.0, 0.0, 0.0]
-tau_a = [0.0, 0.0, 0.0, 0.0, 0.0]
-[vehicle]
-z_B = 0.0
-"""
-"""A vehicle with no controller, no forces and no restoring moment stays exactly at η(0)."""
 
 LOW = [0.0, 1.0, -0.2, -0.1, 0.0]
 HIGH = [1.0, 2.0, 0.3, 0.1, 0.5]

@@ -10,10 +10,11 @@ import control
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _cases import levant_case1, thrusters_current_delay
 
 import ptauv
 from ptauv.blocks import ParameterError
-from ptauv.control import LevantObserver, PaperObserver, PTBackstepping, PTSMObserver
+from ptauv.control import PaperObserver
 from ptauv.interop.python_control import (
     closed_loop_system,
     controller_system,
@@ -24,34 +25,22 @@ from ptauv.interop.python_control import (
     tracking_error_jacobian,
     tracking_error_system,
 )
-from ptauv.layout_file import load_layout
 from ptauv.model import FaultSchedule
 from ptauv.model.currents import OceanCurrent
 from ptauv.model.plant import J_inv_mul, tracking_error_rate, trig
 from ptauv.model.sensors import SensorSet
-from ptauv.model.thrusters import ThrusterSystem
-
-
-def _levant_case1(**kw):
-    return ptauv.Scenario(observer=LevantObserver(), **kw)
 
 
 def _thrusters_current_delay():
-    base = _levant_case1()
-    scn = dataclasses.replace(
-        base, controller=PTBackstepping(), observer=PTSMObserver(),
-        actuator=dataclasses.replace(base.actuator, fault=FaultSchedule.healthy()),
-        thrusters=ThrusterSystem.from_layout(load_layout("auv8")),
-        current=OceanCurrent(velocity=(0.15, 0.26, 0.0)))
-    return scn, ptauv.SimConfig(t_final=1.0, log_interval=0.05, control_period=0.05,
-                                control_delay=True)
+    return thrusters_current_delay(), ptauv.SimConfig(t_final=1.0, log_interval=0.05,
+                                                      control_period=0.05, control_delay=True)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["smc_levant_50hz", "backstepping_ptsmo_thrusters_current_delay"])
 def test_the_interconnected_system_reproduces_the_sampled_run(case):
     if case == "smc_levant_50hz":
-        scn = _levant_case1()
+        scn = levant_case1()
         cfg = ptauv.SimConfig(t_final=2.0, log_interval=0.02, control_period=0.02)
     else:
         scn, cfg = _thrusters_current_delay()
@@ -189,7 +178,7 @@ def test_linear_block_validation_names_the_field():
 
 
 def test_adapter_inputs_are_validated_by_name():
-    scn = _levant_case1()
+    scn = levant_case1()
     with pytest.raises(ParameterError, match="disturbance"):
         plant_system(scn, disturbance="wind")
     with pytest.raises(ParameterError, match="period.*multiple"):

@@ -12,6 +12,7 @@ import textwrap
 import numpy as np
 import pandas as pd
 import pytest
+from _cases import STILL
 from typer.testing import CliRunner
 
 from ptauv import html_report
@@ -53,21 +54,6 @@ kind = "box"
 half_width = [0.2, 0.2, 0.05, 0.05, 0.05]
 """
 
-STILL = """\
-name = "still"
-base = "case1_ic1_tc15_levant"
-[controller]
-kind = "none"
-[observer]
-kind = "none"
-[disturbance]
-kind = "none"
-[actuator.fault]
-k = [0.0, 0.0, 0.0, 0.0, 0.0]
-tau_a = [0.0, 0.0, 0.0, 0.0, 0.0]
-[vehicle]
-z_B = 0.0
-"""
 
 FALSIFY = """\
 name = "toy"

@@ -141,6 +141,17 @@ def _spec(base: ScenarioSpec, action: str, control_period: float | None,
                      error_scale=tuple(float(v) for v in s), effort_weight=float(effort_weight))
 
 
+def _checked(state: Any, action: Any, space: spaces.Box, name: str) -> np.ndarray:
+    """An action as float64, after reset() and of the space's shape (else the error)."""
+    if state is None:
+        raise RuntimeError("call reset() before step()")
+    a = np.asarray(action, dtype=float)
+    if a.shape != space.shape:
+        raise ParameterError(name, f"an array of shape {a.shape}",
+                             f"shape {space.shape} in [-1, 1]")
+    return a
+
+
 def _spaces(scn: Scenario, spec: core.Spec) -> tuple[spaces.Box, spaces.Box]:
     n = type(scn.vehicle).n_dof()
     m = n if spec.action == "force" else scn.thrusters.n
@@ -205,12 +216,7 @@ class AUVTrackingEnv(gym.Env):
         return obs, {"t": 0.0, "episode": self.episode, "seed": self.seed_}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._state is None:
-            raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=float)
-        if a.shape != self.action_space.shape:
-            raise ParameterError("action", f"an array of shape {a.shape}",
-                                 f"shape {self.action_space.shape} in [-1, 1]")
+        a = _checked(self._state, action, self.action_space, "action")
         self._state, obs, rew, term, trunc = _step(self.scenario, self.spec_, self._state, a)
         self._path.append(np.asarray(self._state.X.eta))
         t = int(self._state.k) * self.spec_.dt
@@ -284,12 +290,7 @@ class AUVTrackingVectorEnv(VectorEnv):
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
-        if self._state is None:
-            raise RuntimeError("call reset() before step()")
-        a = np.asarray(actions, dtype=float)
-        if a.shape != self.action_space.shape:
-            raise ParameterError("actions", f"an array of shape {a.shape}",
-                                 f"shape {self.action_space.shape} in [-1, 1]")
+        a = _checked(self._state, actions, self.action_space, "actions")
         self._scn, self._state, obs, rew, term, trunc, final = _vstep_for(
             self._treedef, self.spec_)(self._scn, self._next, self._state, a)
         term, trunc = np.asarray(term), np.asarray(trunc)
