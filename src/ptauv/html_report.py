@@ -124,7 +124,7 @@ class Page:
 
     def figure(self, fig: Any) -> None:
         """A plotly figure (its JavaScript is the page's, embedded once)."""
-        fig.update_layout(template="plotly_white", margin=dict(l=60, r=20, t=50, b=50))
+        fig.update_layout(margin=dict(l=60, r=20, t=50, b=50))
         self.parts.append(fig.to_html(full_html=False, include_plotlyjs=False,
                                       include_mathjax=False,
                                       config={"displaylogo": False, "responsive": True}))
