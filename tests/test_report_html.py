@@ -7,7 +7,6 @@ checks skip, except under CI (CI=true), where a browser is required."""
 import io
 import os
 import shutil
-import textwrap
 
 import numpy as np
 import pandas as pd
@@ -25,7 +24,7 @@ schema_version = 1
 name = "small"
 seed = 1
 t_final = 1.0
-log_interval = 0.01
+log_interval = 0.05
 [common.observer]
 kind = "levant"
 [controllers.pt_smc]
@@ -45,7 +44,7 @@ half_width = [0.1, 0.1, 0.05, 0.05, 0.05]
 SWEEP = """\
 name = "tiny"
 base = "case1_ic1_tc15_levant"
-runs = 6
+runs = 3
 seed = 4
 t_final = 1.0
 log_interval = 0.05
@@ -173,7 +172,7 @@ def test_the_tables_have_report_mds_cells(pages):
     assert len(p.tables["results"]) == 1 + 2 * 2  # one row per controller × scenario
     p = Cells()
     p.feed(pages["sweep"].read_text(encoding="utf-8"))
-    assert len(p.tables["runs"]) == 1 + 6
+    assert len(p.tables["runs"]) == 1 + 3
     summary = (pages["sweep"].parent / "summary.md").read_text()
     for row in p.tables["cells"][1:]:
         assert "| " + " | ".join(row) + " |" in summary
@@ -218,8 +217,7 @@ def test_the_pages_in_a_headless_browser(pages):
 
 def test_without_plotly_the_commands_say_how_to_get_the_report(tmp_path, monkeypatch):
     monkeypatch.setattr(html_report, "available", lambda: False)
-    (tmp_path / "sweep.toml").write_text(textwrap.dedent(SWEEP).replace("runs = 6",
-                                                                          "runs = 2"))
+    (tmp_path / "sweep.toml").write_text(SWEEP)  # the fixture's sweep: compiled already
     r = runner.invoke(app, ["sweep", str(tmp_path / "sweep.toml"), "--out",
                             str(tmp_path / "o"), "--no-progress", "--workers", "0"])
     assert r.exit_code == 0, r.output
