@@ -2,8 +2,8 @@
 environment (a Python loop of ``env.step``, random actions and a ptauv controller as the
 policy) and of the vector environment (one compiled, vmap-ed step with the autoreset inside)
 for several numbers of copies. One environment step is 20 RK4 steps of the plant (50 Hz,
-dt = 1 ms); episodes are drawn from examples/sweep_case1_1000.toml (30 s, so some copies
-autoreset during the measurement).
+dt = 1 ms); episodes are drawn from examples/sweep_case1_1000.toml (30 s: the 200 steps
+measured, 4 s, autoreset no copy).
 
     taskset -c 0 python benchmarks/bench_gym.py [--copies 1,16,64,256,1024] [--steps 200]
 """

@@ -86,7 +86,7 @@ def test_episodes_are_the_sweeps_runs_and_seeds_repeat():
     first, _ = env.reset(seed=sw.spec.seed)
     for i in range(1, 3):
         obs, info = env.reset()
-        assert info["episode"] == i
+        assert info["episode_index"] == i
         run = sw.scenario(0, i).scenario
         np.testing.assert_array_equal(obs[:5], np.asarray(run.eta0))
         # every drawn parameter (faults, disturbance amplitudes, …): the whole scenario
@@ -109,7 +109,7 @@ def test_the_vector_environment_equals_single_environments_and_autoresets_inside
     rng = np.random.default_rng(5)
     actions = rng.uniform(-1, 1, (7, n, 5))
     obs0, info = venv.reset(seed=11)
-    assert list(info["episode"]) == [0, 1, 2]
+    assert list(info["episode_index"]) == [0, 1, 2]
     steps = [venv.step(a) for a in actions]
     single = ge.AUVTrackingEnv(sweep=SWEEP, t_final=horizon)
     for j in range(n):
@@ -170,3 +170,71 @@ def test_environment_arguments_are_validated_by_name():
         ge.ControllerPolicy().reset(env)
     with pytest.raises(ParameterError, match="num_envs"):
         ge.AUVTrackingVectorEnv(num_envs=0)
+
+
+def _pitch_limited():
+    spec = ptauv.load_scenario("case1_ic1_tc15")
+    return dataclasses.replace(spec, config=dataclasses.replace(spec.config,
+                                                                pitch_limit_deg=12.0))
+
+
+def test_copies_that_end_early_reset_alone_inside_the_compiled_step():
+    """Copy 0 pushes the pitch to its limit and ends early; copy 1 goes on: each still equals a
+    single environment, copy 0 restarts on its pre-drawn episode 2 and copy 1 is untouched."""
+    spec = _pitch_limited()
+    venv = ge.AUVTrackingVectorEnv(num_envs=np.int64(2), scenario=spec, t_final=5.0)
+    push, hold = np.array([0.0, 0.0, 0.0, 1.0, 0.0]), np.zeros(5)
+    first, _ = venv.reset(seed=0)
+    lone = {j: ge.AUVTrackingEnv(scenario=spec, t_final=5.0) for j in (0, 1)}
+    for j, env in lone.items():
+        o, _ = env.reset(seed=0)
+        for _ in range(j):
+            o, _ = env.reset()
+        np.testing.assert_allclose(first[j], o, rtol=0, atol=1e-13)
+    for k in range(400):  # noqa: B007  (k: the step copy 0 ended on, checked below)
+        vo, vr, vterm, vtrunc, info = venv.step(np.stack([push, hold]))
+        o0, r0, t0, _, _ = lone[0].step(push)
+        o1, r1, t1, _, _ = lone[1].step(hold)
+        assert (vterm[0], vterm[1]) == (t0, t1) and vr[1] == pytest.approx(r1, rel=1e-12)
+        np.testing.assert_allclose(vo[1], o1, rtol=0, atol=1e-12)
+        if t0:
+            break
+        np.testing.assert_allclose(vo[0], o0, rtol=0, atol=1e-12)
+    assert t0 and not t1 and 0 < k < 399
+    assert list(info["_final_obs"]) == [True, False]
+    np.testing.assert_allclose(info["final_obs"][0], o0, rtol=0, atol=1e-12)
+    assert list(info["final_info"]["episode_index"]) == [0, -1]
+    restart, _ = lone[0].reset()  # episode 1 of a single env is the same scenario here
+    np.testing.assert_allclose(vo[0], restart, rtol=0, atol=1e-13)
+    assert list(venv.episode_ids) == [2, 1]  # copy 0's pre-drawn next; copy 1 unchanged
+
+
+def test_gymnasiums_episode_statistics_wrappers_work():
+    env = gym.wrappers.RecordEpisodeStatistics(ge.AUVTrackingEnv(t_final=0.1))
+    env.reset(seed=0)
+    for _ in range(5):
+        _, _, term, trunc, info = env.step(np.zeros(5))
+    assert trunc and info["episode"]["l"] == 5 and np.isfinite(info["episode"]["r"])
+    venv = gym.wrappers.vector.RecordEpisodeStatistics(
+        ge.AUVTrackingVectorEnv(num_envs=2, t_final=0.1))
+    venv.reset(seed=0)
+    for _ in range(5):
+        _, _, _, trunc, info = venv.step(np.zeros((2, 5)))
+    assert trunc.all() and list(info["episode"]["l"]) == [5, 5]
+
+
+def test_more_arguments_are_checked_and_numpy_numbers_accepted():
+    env = ge.AUVTrackingEnv(t_final=0.1, effort_weight=np.float32(0.1),
+                            control_period=np.float64(0.02))
+    env.reset(seed=np.int64(3))
+    with pytest.raises(ParameterError, match="action"):
+        env.step(np.array([np.nan, 0, 0, 0, 0]))
+    with pytest.raises(ParameterError, match="seed"):
+        env.reset(seed=-1)
+    with pytest.raises(ParameterError, match="error_scale"):
+        ge.AUVTrackingEnv(error_scale="big")
+    with pytest.raises(ParameterError, match="t_final"):
+        ge.AUVTrackingEnv(t_final="1")
+    venv = ge.AUVTrackingVectorEnv(num_envs=2, t_final=0.1)
+    with pytest.raises(ParameterError, match="seed"):
+        venv.reset(seed=[1, 2])

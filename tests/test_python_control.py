@@ -103,11 +103,21 @@ def test_disturbance_as_an_input_is_the_scenarios_disturbance():
     assert np.abs(d).max() > 0.4
     np.testing.assert_allclose(ext._rhs(t, x, np.r_[u, d]), own._rhs(t, x, u), rtol=0,
                                atol=1e-15)
-    # and on the sampled plant (ZOH over 20 ms, d held: not the scenario's varying d(t))
+    # and on the sampled plant: ZOH over 20 ms with d held = 20 classical RK4 steps of the
+    # continuous plant with the same held inputs (written out here in NumPy)
     zoh = plant_system(scn, period=0.02, disturbance="input")
-    still = plant_system(dataclasses.replace(scn, disturbance=ptauv.NoDisturbance()),
-                         period=0.02)
-    np.testing.assert_array_equal(zoh._rhs(0.0, x, np.r_[u, 0 * d]), still._rhs(0.0, x, u))
+    cont = ext
+    uu = np.r_[u, d]
+    xk, h = x.copy(), 1e-3
+    for i in range(20):
+        t0 = 0.02 * 7 + i * h
+        k1 = cont._rhs(t0, xk, uu)
+        k2 = cont._rhs(t0 + h / 2, xk + h / 2 * k1, uu)
+        k3 = cont._rhs(t0 + h / 2, xk + h / 2 * k2, uu)
+        k4 = cont._rhs(t0 + h, xk + h * k3, uu)
+        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    np.testing.assert_allclose(zoh._rhs(0.02 * 7, x, uu), xk, rtol=0, atol=1e-13)
+    assert np.abs(zoh._rhs(0.14, x, uu) - zoh._rhs(0.14, x, np.r_[u, 0 * d])).max() > 1e-5
 
 
 def test_tracking_error_linearisation_along_the_reference():
@@ -189,6 +199,20 @@ def test_adapter_inputs_are_validated_by_name():
         plant_system(dataclasses.replace(scn, current=OceanCurrent(model="gauss_markov")))
     with pytest.raises(ParameterError, match="simulation.control_period"):
         controller_system(scn, ptauv.SimConfig(t_final=1.0))
+    x, u, _ = _point(scn)
+    with pytest.raises(ParameterError, match="x = .*10 finite values"):
+        plant_jacobian(scn, x[:5], u)
+    with pytest.raises(ParameterError, match="u = .*5 finite values"):
+        plant_jacobian(scn, x, np.r_[u, u])
+    with pytest.raises(ParameterError, match="u = .*d_u"):
+        plant_jacobian(scn, x, u, disturbance="input")
+    Q, R = _bryson()
+    with pytest.raises(ParameterError, match="Q = .*symmetric"):
+        lqr_controller(scn, Q + np.triu(np.ones((10, 10)), 1), R)
+    with pytest.raises(ParameterError, match="R = .*positive definite"):
+        lqr_controller(scn, Q, 0 * R)
+    with pytest.raises(ParameterError, match="Q = .*semi-definite"):
+        lqr_controller(scn, -Q, R)
     with pytest.raises(ParameterError, match="simulation.control_period"):  # the oracle
         controller_system(dataclasses.replace(scn, observer=PaperObserver()),
                           ptauv.SimConfig(t_final=1.0, control_period=0.02))

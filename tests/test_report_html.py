@@ -22,6 +22,7 @@ runner = CliRunner()
 COMPARE = """\
 schema_version = 1
 name = "small"
+description = "escaped: <script>alert(1)</script> %{y} & co"
 seed = 1
 t_final = 1.0
 log_interval = 0.05
@@ -134,6 +135,8 @@ def test_the_pages_are_self_contained(pages):
                        "mathjax"):
             assert needle not in rest, (path.parent.name, needle)
         assert "$\\" not in rest and "\\(" not in rest  # no LaTeX label
+    text = pages["compare"].read_text(encoding="utf-8")
+    assert "<script>alert(1)" not in text and "&lt;script&gt;alert(1)&lt;/script&gt;" in text
 
 
 def test_the_tables_have_report_mds_cells(pages):
@@ -171,8 +174,12 @@ def test_the_tables_have_report_mds_cells(pages):
     assert p.tables["results"] == md_rows  # header and every cell, as table.md has them
     assert len(p.tables["results"]) == 1 + 2 * 2  # one row per controller × scenario
     p = Cells()
-    p.feed(pages["sweep"].read_text(encoding="utf-8"))
+    page = pages["sweep"].read_text(encoding="utf-8")
+    p.feed(page)
     assert len(p.tables["runs"]) == 1 + 3
+    # the runs never settle within 1 s: "never" sorts as the worst (∞), as summary.md ranks it
+    assert page.count('data-value="1e308">never</td>') == 2 * 3
+    assert 'data-value="-1e308">never' not in page
     summary = (pages["sweep"].parent / "summary.md").read_text()
     for row in p.tables["cells"][1:]:
         assert "| " + " | ".join(row) + " |" in summary

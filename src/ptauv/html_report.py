@@ -75,6 +75,11 @@ def plain(md: str) -> str:
     return str(md).replace("\\|", "|").replace("**", "").replace("`", "")
 
 
+def _hover(label: str) -> str:
+    """A label as literal text inside a plotly hovertemplate (no markup, no %{…} field)."""
+    return html.escape(str(label)).replace("%{", "%\u200b{")
+
+
 def _sort_value(v: Any) -> str:
     if isinstance(v, bool):
         return str(int(v))
@@ -155,9 +160,9 @@ def box_by_group(values: dict[str, list[tuple[str, float, str]]], title: str, y_
         pts = [p for p in all_pts if math.isfinite(p[1]) and (p[1] > 0 or not log)]
         dropped += len(all_pts) - len(pts)
         fig.add_trace(go.Box(x=[p[0] for p in pts], y=[p[1] for p in pts], name=group,
-                             text=[p[2] for p in pts], boxpoints="all", jitter=0.3,
-                             pointpos=0, hovertemplate="%{text}<br>%{y:.4g}<extra>" + group
-                             + "</extra>"))
+                             text=[_hover(p[2]) for p in pts], boxpoints="all", jitter=0.3,
+                             pointpos=0, hovertemplate="%{text}<br>%{y:.4g}<extra>"
+                             + _hover(group) + "</extra>"))
     fig.update_layout(title=title, boxmode="group", yaxis_title=y_label,
                       yaxis_type="log" if log else "linear", legend_title_text="click to toggle")
     if dropped:
@@ -193,7 +198,7 @@ def scatter(groups: dict[str, tuple[Sequence[float], Sequence[float], Sequence[s
         keep = [i for i, v in enumerate(y) if math.isfinite(float(v))]
         dropped += len(y) - len(keep)
         fig.add_trace(go.Scatter(x=[float(x[i]) for i in keep], y=[float(y[i]) for i in keep],
-                                 text=[text[i] for i in keep], mode="markers", name=name,
+                                 text=[_hover(text[i]) for i in keep], mode="markers", name=name,
                                  hovertemplate="%{text}<br>x %{x:.4g}<br>y %{y:.4g}"
                                  "<extra></extra>"))
     fig.update_layout(title=title, xaxis_title=x_label, yaxis_title=y_label,

@@ -34,22 +34,36 @@ def write_html(s: dict[str, Any], history: list[dict[str, Any]], report: str, me
     page.table(*coordinates, table_id="coordinates")
     names = [d["name"] for d in s["searched"]]
     fig = go.Figure()
-    best = -np.inf
-    xs, ys = [], []
+    obj = np.array([r["objective"] for r in history], dtype=float)
+    finite = obj[np.isfinite(obj)]
+    # a failed run (diverged, pitch limit) scores +∞, the strongest counterexample: drawn at
+    # the top of the axis with its own marker, and counted as the best from then on
+    top = float(finite.max() + 0.1 * (np.ptp(finite) or 1.0)) if finite.size else 1.0
+    failed = 0
     for phase in dict.fromkeys(r["phase"] for r in history):
         pts = [(i, r) for i, r in enumerate(history) if r["phase"] == phase]
-        fig.add_trace(go.Scatter(
-            x=[i for i, _ in pts], y=[r["objective"] for _, r in pts], mode="markers",
-            name=phase, text=["<br>".join(f"{n} = {r[n]:.4g}" for n in names)
-                              for _, r in pts],
-            hovertemplate="evaluation %{x}<br>objective %{y:.4g}<br>%{text}<extra>" + phase
-                          + "</extra>"))
-    for i, r in enumerate(history):
-        if np.isfinite(r["objective"]):
-            best = max(best, r["objective"])
-        xs.append(i)
-        ys.append(best if np.isfinite(best) else None)
-    fig.add_trace(go.Scatter(x=xs, y=ys, mode="lines", name="best so far"))
+        fin = [(i, r) for i, r in pts if np.isfinite(r["objective"])]
+        inf = [(i, r) for i, r in pts if r["objective"] == np.inf]
+        failed += len(inf)
+        for sel, marker, label in ((fin, "circle", phase), (inf, "x", f"{phase}: failed (+∞)")):
+            if not sel:
+                continue
+            fig.add_trace(go.Scatter(
+                x=[i for i, _ in sel], y=[r["objective"] if np.isfinite(r["objective"]) else top
+                                          for _, r in sel], mode="markers", name=label,
+                marker_symbol=marker,
+                text=["<br>".join(f"{n} = {r[n]:.4g}" for n in names) for _, r in sel],
+                hovertemplate="evaluation %{x}<br>objective "
+                + ("%{y:.4g}" if marker == "circle" else "+∞ (run failed)")
+                + "<br>%{text}<extra></extra>"))
+    best = np.maximum.accumulate(np.where(np.isnan(obj), -np.inf, obj))
+    fig.add_trace(go.Scatter(x=list(range(len(obj))),
+                             y=[float(b) if np.isfinite(b) else (top if b > 0 else None)
+                                for b in best], mode="lines", name="best so far"))
+    if failed:
+        fig.add_annotation(text=f"{failed} evaluation(s) failed (diverged or pitch limit: "
+                           "objective +∞), drawn at the top", showarrow=False, xref="paper",
+                           yref="paper", x=0.0, y=1.06, xanchor="left")
     fig.update_layout(title=f"search history: {plain(s['objective'])} of every simulated point",
                       xaxis_title="evaluation (in order)", yaxis_title=s["objective"],
                       legend_title_text="click to toggle")

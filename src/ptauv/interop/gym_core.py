@@ -34,7 +34,8 @@ class Spec:
     dt: the simulator's step [s]; substeps: steps per environment step (the control period is
     ``substeps · dt``); horizon: environment steps per episode (truncation); pitch_limit:
     |θ| [rad] that terminates; action: one of :data:`ACTIONS`; error_scale: per-DOF scale of the
-    tracking error in the reward [m, rad]; effort_weight: the action term's weight."""
+    tracking error in the reward [m, rad]; effort_weight: the action term's weight;
+    failure_penalty: the reward of a step whose state became non-finite is −this."""
 
     dt: float
     substeps: int
@@ -43,6 +44,7 @@ class Spec:
     action: str
     error_scale: tuple[float, ...]
     effort_weight: float
+    failure_penalty: float = 1e4
 
 
 class EnvState(NamedTuple):
@@ -122,7 +124,8 @@ def step(scn: Scenario, spec: Spec, st: EnvState, action: Array
     """One environment step: the action held over ``substeps`` RK4 steps; returns (state,
     observation, reward, terminated, truncated). Reward = −[mean_i (e_i / s_i)² +
     w · mean_j a_j²] with e the *true* tracking error at the step's end (η frame; s:
-    ``error_scale``; w: ``effort_weight``; a clipped to [−1, 1]). Terminated: a non-finite
+    ``error_scale``; w: ``effort_weight``; a clipped to [−1, 1]); −``failure_penalty`` where
+    that is not finite (a diverged state). Terminated: a non-finite
     state or |θ| ≥ the pitch limit at any RK4 step of the episode; truncated: ``horizon``
     steps taken (and not terminated)."""
     cmd = command(scn, spec, action, st.k * spec.dt)
@@ -149,7 +152,7 @@ def step(scn: Scenario, spec: Spec, st: EnvState, action: Array
     a = jnp.clip(jnp.asarray(action, dtype=float), -1.0, 1.0)
     cost = jnp.mean((e / jnp.asarray(spec.error_scale)) ** 2) + spec.effort_weight * jnp.mean(
         a * a)
-    reward = jnp.where(jnp.isfinite(cost), -cost, -jnp.inf)
+    reward = jnp.where(jnp.isfinite(cost), -cost, -spec.failure_penalty)
     truncated = (new.steps >= spec.horizon) & ~bad
     return new, observe(scn, spec, new), reward, bad, truncated
 

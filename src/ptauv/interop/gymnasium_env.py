@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import numbers
 from pathlib import Path
 from typing import Any
 
@@ -27,13 +28,14 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from ..blocks import ParameterError, stack, unstack
-from ..control.discrete import start
-from ..control.discrete import step as control_step
 from ..scenario import ScenarioSpec, load_scenario
 from ..sim.config import SimConfig
-from ..sim.sampled import discrete_controller
 from ..sim.scenario import Scenario
 from . import gym_core as core
+from .gym_policy import ControllerPolicy
+
+__all__ = ["AUVTrackingEnv", "AUVThrustersEnv", "AUVTrackingVectorEnv", "AUVThrustersVectorEnv",
+           "ControllerPolicy", "register_envs"]
 
 DEFAULT_PERIOD = 0.02
 """The environment's step [s] when neither the argument nor the scenario's
@@ -42,6 +44,9 @@ DEFAULT_ERROR_SCALE = 0.1
 """The reward's tracking-error scale s [m or rad] per DOF by default."""
 DEFAULT_EFFORT_WEIGHT = 0.01
 """The reward's action weight w by default."""
+DEFAULT_FAILURE_PENALTY = 1e4
+"""The reward of a step whose state became non-finite is −this (a finite number, so returns
+and advantage estimates stay finite)."""
 
 _reset = jax.jit(core.reset, static_argnums=1)
 _observe = jax.jit(core.observe, static_argnums=1)
@@ -109,12 +114,18 @@ class _Episodes:
 
 
 def _spec(base: ScenarioSpec, action: str, control_period: float | None,
-          t_final: float | None, error_scale: Any, effort_weight: float) -> core.Spec:
+          t_final: float | None, error_scale: Any, effort_weight: float,
+          failure_penalty: float) -> core.Spec:
     scn, cfg = base.scenario, base.config
     if action not in core.ACTIONS:
         raise ParameterError("action", action, f"one of {list(core.ACTIONS)}")
     if action == "thrusters" and scn.thrusters is None:
         raise ParameterError("action", action, "'force' for a scenario without [thrusters]")
+    if control_period is not None:
+        control_period = _real("control_period", control_period, "a period > 0 [s]",
+                               lambda v: v > 0)
+    if t_final is not None:
+        t_final = _real("t_final", t_final, "a horizon > 0 [s]", lambda v: v > 0)
     period = control_period if control_period is not None else (
         cfg.control_period if cfg.control_period is not None else DEFAULT_PERIOD)
     horizon = t_final if t_final is not None else cfg.t_final
@@ -126,30 +137,49 @@ def _spec(base: ScenarioSpec, action: str, control_period: float | None,
         raise ParameterError("t_final", sim.t_final, f"a whole multiple of the environment's "
                              f"step control_period = {period:g} s")
     n = type(scn.vehicle).n_dof()
-    s = np.broadcast_to(np.asarray(DEFAULT_ERROR_SCALE if error_scale is None else error_scale,
-                                   dtype=float), (n,)) if np.ndim(error_scale) == 0 else \
-        np.asarray(error_scale, dtype=float)
+    allowed = (f"one value > 0, or {n} (one per DOF "
+               f"{', '.join(type(scn.vehicle).dof_names)})")
+    try:
+        raw = np.asarray(DEFAULT_ERROR_SCALE if error_scale is None else error_scale,
+                         dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError("error_scale", error_scale, allowed) from None
+    s = np.broadcast_to(raw, (n,)) if raw.ndim == 0 else raw
     if s.shape != (n,) or not np.all(np.isfinite(s)) or np.any(s <= 0):
-        raise ParameterError("error_scale", error_scale, f"one value > 0, or {n} (one per DOF "
-                             f"{', '.join(type(scn.vehicle).dof_names)})")
-    if not (isinstance(effort_weight, (int, float)) and math.isfinite(effort_weight)
-            and effort_weight >= 0):
-        raise ParameterError("effort_weight", effort_weight, "a finite number ≥ 0")
+        raise ParameterError("error_scale", error_scale, allowed)
+    effort_weight = _real("effort_weight", effort_weight, "a finite number ≥ 0",
+                          lambda v: v >= 0)
+    failure_penalty = _real("failure_penalty", failure_penalty, "a finite number ≥ 0",
+                            lambda v: v >= 0)
     return core.Spec(dt=float(cfg.dt), substeps=sim.control_every,
                      horizon=round(sim.t_final / period), pitch_limit=math.radians(
                          cfg.pitch_limit_deg), action=action,
-                     error_scale=tuple(float(v) for v in s), effort_weight=float(effort_weight))
+                     error_scale=tuple(float(v) for v in s), effort_weight=effort_weight,
+                     failure_penalty=failure_penalty)
 
 
 def _checked(state: Any, action: Any, space: spaces.Box, name: str) -> np.ndarray:
-    """An action as float64, after reset() and of the space's shape (else the error)."""
+    """An action as float64, after reset(), of the space's shape and finite (else the
+    error; values outside [−1, 1] are clipped)."""
     if state is None:
         raise RuntimeError("call reset() before step()")
-    a = np.asarray(action, dtype=float)
-    if a.shape != space.shape:
-        raise ParameterError(name, f"an array of shape {a.shape}",
-                             f"shape {space.shape} in [-1, 1]")
+    try:
+        a = np.asarray(action, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, action, f"an array of shape {space.shape} in [-1, 1]"
+                             ) from None
+    if a.shape != space.shape or not np.all(np.isfinite(a)):
+        raise ParameterError(name, f"an array of shape {a.shape}" if a.shape != space.shape
+                             else "non-finite values", f"finite values, shape {space.shape}, "
+                             "in [-1, 1]")
     return a
+
+
+def _real(name: str, v: Any, allowed: str, ok: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) \
+            or not ok(v):
+        raise ParameterError(name, v, allowed)
+    return float(v)
 
 
 def _spaces(scn: Scenario, spec: core.Spec) -> tuple[spaces.Box, spaces.Box]:
@@ -170,7 +200,9 @@ class AUVTrackingEnv(gym.Env):
             (every ``[sample.*]`` table) as the sweep's run i does (``cell``: its grid cell).
         action: ``"force"`` or ``"thrusters"``. control_period: the step [s] (default the
             scenario's ``control_period``, else 0.02 s). t_final: the episode length [s]
-            (default the scenario's). error_scale, effort_weight: the reward's s and w.
+            (default the scenario's). error_scale, effort_weight: the reward's s and w;
+            failure_penalty: the reward of a step whose state became non-finite is its
+            negative.
         render_mode: ``None`` or ``"rgb_array"`` (the horizontal path so far).
         allow_plugins: consent to import plugins the files name.
     """
@@ -182,12 +214,14 @@ class AUVTrackingEnv(gym.Env):
                  sweep: str | Path | None = None, cell: int = 0, action: str = "force",
                  control_period: float | None = None, t_final: float | None = None,
                  error_scale: Any = None, effort_weight: float = DEFAULT_EFFORT_WEIGHT,
+                 failure_penalty: float = DEFAULT_FAILURE_PENALTY,
                  render_mode: str | None = None, allow_plugins: bool = False) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ParameterError("render_mode", render_mode, "None or 'rgb_array'")
         self.episodes = _Episodes(scenario, sweep, cell, allow_plugins, self.default_scenario)
         base = self.episodes.spec
-        self.spec_ = _spec(base, action, control_period, t_final, error_scale, effort_weight)
+        self.spec_ = _spec(base, action, control_period, t_final, error_scale, effort_weight,
+                           failure_penalty)
         self.observation_space, self.action_space = _spaces(base.scenario, self.spec_)
         self.render_mode = render_mode
         self.seed_ = self.episodes.default_seed
@@ -204,7 +238,10 @@ class AUVTrackingEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
         """A new episode: with ``seed``, episode 0 of that seed; otherwise the next episode."""
-        super().reset(seed=seed)
+        if seed is not None and (isinstance(seed, bool)
+                                 or not isinstance(seed, numbers.Integral) or seed < 0):
+            raise ParameterError("seed", seed, "an integer ≥ 0")
+        super().reset(seed=None if seed is None else int(seed))
         if seed is not None:
             self.seed_, self.episode = int(seed), 0
         else:
@@ -213,7 +250,7 @@ class AUVTrackingEnv(gym.Env):
         self._state = _reset(self.scenario, self.spec_)
         obs = np.asarray(_observe(self.scenario, self.spec_, self._state))
         self._path = [np.asarray(self._state.X.eta)]
-        return obs, {"t": 0.0, "episode": self.episode, "seed": self.seed_}
+        return obs, {"t": 0.0, "episode_index": self.episode, "seed": self.seed_}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = _checked(self._state, action, self.action_space, "action")
@@ -221,7 +258,7 @@ class AUVTrackingEnv(gym.Env):
         self._path.append(np.asarray(self._state.X.eta))
         t = int(self._state.k) * self.spec_.dt
         return (np.asarray(obs), float(rew), bool(term), bool(trunc),
-                {"t": t, "episode": self.episode, "seed": self.seed_})
+                {"t": t, "episode_index": self.episode, "seed": self.seed_})
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (H, W, 3) of the horizontal path so far and the reference."""
@@ -253,8 +290,10 @@ class AUVTrackingVectorEnv(VectorEnv):
     single = AUVTrackingEnv
 
     def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
-        if not (isinstance(num_envs, int) and num_envs >= 1):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, numbers.Integral) \
+                or num_envs < 1:
             raise ParameterError("num_envs", num_envs, "an integer ≥ 1")
+        num_envs = int(num_envs)
         kwargs.pop("max_episode_steps", None)  # the horizon is t_final's
         proto = self.single(**kwargs)
         self.num_envs = num_envs
@@ -276,8 +315,12 @@ class AUVTrackingVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Every copy starts a new episode (with ``seed``: episodes 0 … N−1 of that seed)."""
+        """Every copy starts a new episode (with ``seed``: episodes 0 … N−1 of that seed; one
+        integer seeds every copy: the copies' episodes differ by their index)."""
         if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+                raise ParameterError("seed", seed, "one integer ≥ 0 for all copies (a copy's "
+                                     "episodes are told apart by their index)")
             self.seed_, self._counter = int(seed), 0
         scn, self.episode_ids = self._draw(self.num_envs)
         nxt, self._next_ids = self._draw(self.num_envs)
@@ -286,7 +329,8 @@ class AUVTrackingVectorEnv(VectorEnv):
         # the batches are kept as leaves: rebuilding a Scenario re-validates it in Python
         self._scn, self._treedef = jax.tree_util.tree_flatten(scn)
         self._next = jax.tree_util.tree_leaves(nxt)
-        return obs, {"episode": self.episode_ids.copy()}
+        return obs, {"episode_index": self.episode_ids.copy(),
+                     "_episode_index": np.ones(self.num_envs, dtype=bool)}
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
@@ -295,10 +339,14 @@ class AUVTrackingVectorEnv(VectorEnv):
             self._treedef, self.spec_)(self._scn, self._next, self._state, a)
         term, trunc = np.asarray(term), np.asarray(trunc)
         done = term | trunc
-        info: dict[str, Any] = {"episode": self.episode_ids.copy()}
+        info: dict[str, Any] = {"episode_index": self.episode_ids.copy(),
+                                "_episode_index": np.ones(self.num_envs, dtype=bool)}
         if done.any():
             info["final_obs"] = np.where(done[:, None], np.asarray(final), np.nan)
             info["_final_obs"] = done
+            info["final_info"] = {"episode_index": np.where(done, self.episode_ids, -1),
+                                  "_episode_index": done}
+            info["_final_info"] = done
             idx = np.flatnonzero(done)
             self.episode_ids[idx] = self._next_ids[idx]
             fresh, ids = self._draw(len(idx))
@@ -318,52 +366,6 @@ class AUVThrustersVectorEnv(AUVTrackingVectorEnv):
     """The vector form of :class:`AUVThrustersEnv`."""
 
     single = AUVThrustersEnv
-
-
-class ControllerPolicy:
-    """A ptauv controller + implementable observer (the discrete controller of
-    ``docs/discrete.md``) as a policy for a single :class:`AUVTrackingEnv`: ``reset(env)`` at
-    each episode start, then ``action = policy(obs)`` each step. The action is τ_c / τ_max
-    clipped to [−1, 1] (what the plant's saturation would apply) or the thruster commands,
-    normalised. ``controller``, ``observer``: blocks replacing the scenario's (its own by
-    default; an oracle observer is refused: it needs the true disturbance)."""
-
-    def __init__(self, controller: Any = None, observer: Any = None) -> None:
-        self.controller, self.observer = controller, observer
-        self._dc = self._state = None
-        self._k = 0
-
-    def reset(self, env: gym.Env) -> None:
-        env = env.unwrapped
-        scn = env.scenario
-        for name in ("controller", "observer"):
-            if getattr(self, name) is not None:
-                scn = dataclasses.replace(scn, **{name: getattr(self, name)})
-        if scn.observer.oracle:
-            raise ParameterError("observer", scn.observer.kind, "an implementable observer "
-                                 "(levant, ptsmo, ndo, none): ControllerPolicy(observer=...)",
-                                 "the oracle reads the true lumped disturbance, which a policy "
-                                 "does not observe")
-        cfg = SimConfig(dt=env.spec_.dt, t_final=env.period, log_interval=env.period,
-                        control_period=env.period)
-        self._dc, self._spec, self._scn = discrete_controller(scn, cfg), env.spec_, scn
-        self._mid, self._half = (np.asarray(v) for v in core.scale(scn, env.spec_))
-        self._state, self._k = None, 0
-
-    def __call__(self, obs: Any) -> np.ndarray:
-        if self._dc is None:
-            raise RuntimeError("call policy.reset(env) at the start of each episode")
-        n = type(self._scn.vehicle).n_dof()
-        o = jax.numpy.asarray(obs, dtype=float)
-        y, ref = o[:2 * n], (o[2 * n:3 * n], o[3 * n:4 * n], o[4 * n:5 * n])
-        t = jax.numpy.asarray(self._k * self._spec.substeps) * self._spec.dt
-        if self._state is None:
-            cmd, self._state = start(self._dc, y, ref, t)
-        else:
-            cmd, self._state = control_step(self._dc, self._state, y, ref, t)
-        self._k += 1
-        value = np.asarray(cmd.tau if self._spec.action == "force" else cmd.f)
-        return np.clip((value - self._mid) / self._half, -1.0, 1.0)
 
 
 def register_envs() -> None:

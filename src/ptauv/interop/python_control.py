@@ -34,53 +34,29 @@ import numpy as np
 from jax.flatten_util import ravel_pytree
 
 from ..blocks import ParameterError
-from ..control.controllers.linear import LinearStateFeedback
 from ..control.discrete import Command, actuate, init, start, step
-from ..model.plant import tracking_error_rate
 from ..sim.config import SimConfig
 from ..sim.dynamics import initial_state, true_measurement
 from ..sim.sampled import constant_current, discrete_controller, plant_rate, plant_steps
 from ..sim.scenario import Scenario
 from ..sim.state import LoopState
+from .lqr import lqr_controller, tracking_error_jacobian, tracking_error_system
+from .signals import (
+    force_names,
+    measurement_names,
+    reference_names,
+    require_control,
+    state_names,
+)
+
+__all__ = ["closed_loop_system", "controller_system", "force_names", "linearize",
+           "lqr_controller", "measurement_names", "plant_jacobian", "plant_system",
+           "reference_names", "reference_system", "tracking_error_jacobian",
+           "tracking_error_system", "ClosedLoop", "DISTURBANCE_MODES"]
 
 DISTURBANCE_MODES = ("scenario", "input")
 """``plant_system(disturbance=...)``: the scenario's own d(t), or d as an input signal (the
 scenario's disturbance then off)."""
-
-
-def _control() -> Any:
-    try:
-        import control
-    except ImportError as exc:  # pragma: no cover - the extra is installed in the tests
-        raise ImportError("ptauv.interop.python_control needs python-control: "
-                          "pip install 'ptauv[control]'") from exc
-    return control
-
-
-# -- names --------------------------------------------------------------------------------------
-def measurement_names(scn: Scenario) -> list[str]:
-    """The plant's outputs and the controller's measurement inputs: η names, then ν names."""
-    return list(type(scn.vehicle).measurement_names())
-
-
-def force_names(scn: Scenario, prefix: str = "tau") -> list[str]:
-    """``tau_u, tau_v, …``: one body-frame force/moment per ν component."""
-    return [f"{prefix}_{b}" for b in type(scn.vehicle).body_names]
-
-
-def reference_names(scn: Scenario) -> list[str]:
-    """``x_d, …, x_d_dot, …, x_d_ddot, …``: η_d, η̇_d, η̈_d in the vehicle's DOF order."""
-    dofs = type(scn.vehicle).dof_names
-    return ([f"{d}_d" for d in dofs] + [f"{d}_d_dot" for d in dofs]
-            + [f"{d}_d_ddot" for d in dofs])
-
-
-def _state_names(scn: Scenario) -> list[str]:
-    names = measurement_names(scn)
-    th = scn.thrusters
-    if th is not None and th.dynamics:
-        names += [f"thrust_{j}" for j in range(th.n)]
-    return names
 
 
 # -- checks -------------------------------------------------------------------------------------
@@ -176,12 +152,12 @@ def plant_system(scn: Scenario, *, period: float | None = None, dt: float = 1e-3
     held (the simulator's own sampled plant, :func:`ptauv.sim.sampled.plant_steps`).
     Refused (:class:`~ptauv.blocks.ParameterError`): a ``[sensors]`` table, a Gauss–Markov
     current, an unknown ``disturbance`` mode, a period that is not a whole multiple of dt."""
-    ct = _control()
+    ct = require_control()
     _check_plant_scenario(scn, disturbance)
     model = _without_disturbance(scn) if disturbance == "input" else scn
     inputs = force_names(scn) + (force_names(scn, "d") if disturbance == "input" else [])
     x0 = np.asarray(ravel_plant(scn))
-    common = dict(inputs=inputs, outputs=measurement_names(scn), states=_state_names(scn),
+    common = dict(inputs=inputs, outputs=measurement_names(scn), states=state_names(scn),
                   name=name)
     out = lambda t, x, u, params: np.asarray(_output(model, jnp.asarray(x)))  # noqa: E731
     if period is None:
@@ -216,7 +192,7 @@ def reference_system(scn: Scenario, cfg: SimConfig, *, name: str = "reference") 
     """The scenario's reference (η_d, η̇_d, η̈_d) [η frame] as a static discrete system (no
     state, no input; dt = ``cfg.control_period``), evaluated at the simulator's sample times
     k·dt."""
-    ct = _control()
+    ct = require_control()
     _require_period(cfg)
 
     @jax.jit
@@ -257,11 +233,12 @@ def controller_system(scn: Scenario, cfg: SimConfig, *, name: str = "controller"
     step, compiled together) as in the simulator: a separately compiled init can leave PT
     backstepping's filter error at 1e-17 instead of 0, which its |σ|^p terms turn into a
     1e-6 N difference in the first command (docs/discrete.md)."""
-    ct = _control()
+    ct = require_control()
     _require_period(cfg)
     dc = discrete_controller(scn, cfg)
     n = type(scn.vehicle).n_dof()
-    y0 = true_measurement(scn, initial_state(scn), constant_current(scn))
+    vc0 = scn.current.initial() if scn.current is not None else ()  # its mean, if it varies
+    y0 = true_measurement(scn, initial_state(scn), vc0)
     ref0 = scn.vehicle.lift_reference(scn.reference(0 * cfg.dt), scn.reference)
     z0, unravel = ravel_pytree(init(dc, y0, ref0, 0.0))
     memo = _Memo()
@@ -304,7 +281,7 @@ def closed_loop_system(scn: Scenario, cfg: SimConfig) -> ClosedLoop:
     measurement and τ_c. ``control.input_output_response(cl.system, cl.timepts, 0,
     cl.initial_state)`` reproduces ``ptauv.simulate(scn, cfg)`` at the samples
     (``docs/python_control.md`` says to what tolerance)."""
-    ct = _control()
+    ct = require_control()
     _require_period(cfg)
     plant = plant_system(scn, period=cfg.control_period, dt=cfg.dt)
     ctrl = controller_system(scn, cfg)
@@ -325,9 +302,27 @@ def plant_jacobian(scn: Scenario, x: Any, u: Any, t: float = 0.0, *,
     (forward-mode JAX). At a saturated input component the saturation's slope is 0."""
     _check_plant_scenario(scn, disturbance)
     model = _without_disturbance(scn) if disturbance == "input" else scn
-    t_, x_, u_ = jnp.asarray(float(t)), jnp.asarray(x, dtype=float), jnp.asarray(u, dtype=float)
+    x_, u_ = _point(scn, x, u, disturbance)
+    t_ = jnp.asarray(float(t))
     A, B = jax.jacfwd(lambda a, b: _rate(model, t_, a, b), argnums=(0, 1))(x_, u_)
     return np.asarray(A), np.asarray(B)
+
+
+def _vector(name: str, v: Any, names: list[str]) -> Any:
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.shape != (len(names),) or not np.all(np.isfinite(a)):
+        raise ParameterError(name, v if a is None else f"an array of shape {np.shape(a)}",
+                             f"{len(names)} finite values: {', '.join(names)}")
+    return jnp.asarray(a)
+
+
+def _point(scn: Scenario, x: Any, u: Any, disturbance: str) -> tuple[Any, Any]:
+    """(x, u) checked against the plant's states and inputs (ParameterError naming them)."""
+    inputs = force_names(scn) + (force_names(scn, "d") if disturbance == "input" else [])
+    return _vector("x", x, state_names(scn)), _vector("u", u, inputs)
 
 
 def linearize(scn: Scenario, x: Any, u: Any, t: float = 0.0, *,
@@ -335,63 +330,11 @@ def linearize(scn: Scenario, x: Any, u: Any, t: float = 0.0, *,
     """The continuous plant linearised at (t, x, u) as a ``control.StateSpace`` with the
     plant's signal names, from the exact Jacobians (:func:`plant_jacobian`; the output map's
     too)."""
-    ct = _control()
+    ct = require_control()
     A, B = plant_jacobian(scn, x, u, t, disturbance=disturbance)
     model = _without_disturbance(scn) if disturbance == "input" else scn
-    C = np.asarray(jax.jacfwd(lambda a: _output(model, a))(jnp.asarray(x, dtype=float)))
+    C = np.asarray(jax.jacfwd(lambda a: _output(model, a))(_point(scn, x, u, disturbance)[0]))
     ninputs = B.shape[1]
     inputs = force_names(scn) + (force_names(scn, "d") if disturbance == "input" else [])
     return ct.ss(A, B, C, np.zeros((C.shape[0], ninputs)), inputs=inputs,
-                 outputs=measurement_names(scn), states=_state_names(scn), name="plant_lin")
-
-
-def _error_names(scn: Scenario) -> list[str]:
-    dofs = type(scn.vehicle).dof_names
-    return [f"e_{d}" for d in dofs] + [f"de_{d}" for d in dofs]
-
-
-@jax.jit
-def _error_rate(scn: Scenario, t: Any, x: Any, u: Any) -> Any:
-    ref = scn.vehicle.lift_reference(scn.reference(t), scn.reference)
-    return tracking_error_rate(scn.control_model(), ref, x, u)
-
-
-def tracking_error_system(scn: Scenario, *, name: str = "tracking_error") -> Any:
-    """The tracking-error dynamics of the controller's model along the scenario's reference as
-    a continuous, time-varying ``control.NonlinearIOSystem``: states [e; ė] (``e_*``, ``de_*``;
-    e = η − η_d, ė = J(η)ν − η̇_d, η frame), inputs δτ (``dtau_*``) with τ = τ_ff + δτ
-    (:func:`ptauv.model.plant.tracking_error_rate`), outputs the states. [e; ė] = 0, δτ = 0 is
-    its equilibrium at every t, so ``control.linearize(sys, 0, 0, t=t)`` is meaningful."""
-    ct = _control()
-    names = _error_names(scn)
-    return ct.nlsys(lambda t, x, u, params: np.asarray(_error_rate(
-        scn, jnp.asarray(float(t)), jnp.asarray(x, dtype=float), jnp.asarray(u, dtype=float))),
-        lambda t, x, u, params: x, inputs=force_names(scn, "dtau"), outputs=names, states=names,
-        dt=0, name=name)
-
-
-def tracking_error_jacobian(scn: Scenario, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) of :func:`tracking_error_system` at [e; ė] = 0, δτ = 0 and time t [s], exact."""
-    n = type(scn.vehicle).n_dof()
-    A, B = jax.jacfwd(lambda a, b: _error_rate(scn, jnp.asarray(float(t)), a, b),
-                      argnums=(0, 1))(jnp.zeros(2 * n), jnp.zeros(n))
-    return np.asarray(A), np.asarray(B)
-
-
-def lqr_controller(scn: Scenario, Q: Any, R: Any, t: float = 0.0
-                   ) -> tuple[LinearStateFeedback, np.ndarray]:
-    """``control.lqr`` on the tracking-error dynamics linearised at time t [s]
-    (:func:`tracking_error_jacobian`; Q on [e; ė], R on δτ): the gain as a
-    :class:`~ptauv.control.controllers.linear.LinearStateFeedback` block (K = [K_p K_d]) and
-    the closed-loop eigenvalues of the design point."""
-    ct = _control()
-    A, B = tracking_error_jacobian(scn, t)
-    n = B.shape[1]
-    Q, R = np.asarray(Q, dtype=float), np.asarray(R, dtype=float)
-    if Q.shape != (2 * n, 2 * n):
-        raise ParameterError("Q", f"an array of shape {Q.shape}", f"a {2 * n} × {2 * n} matrix")
-    if R.shape != (n, n):
-        raise ParameterError("R", f"an array of shape {R.shape}", f"a {n} × {n} matrix")
-    K, _, E = ct.lqr(A, B, Q, R)
-    K = np.asarray(K)
-    return LinearStateFeedback(kp=K[:, :n], kd=K[:, n:]), np.asarray(E)
+                 outputs=measurement_names(scn), states=state_names(scn), name="plant_lin")

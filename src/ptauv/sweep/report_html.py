@@ -58,11 +58,14 @@ def write_html(sweep: Any, table: pd.DataFrame, out: Path, intro: list[str],
     page.heading("Every run")
     cols = [(c, h) for c, h in _RUN_COLUMNS if c in table.columns] + [(g, g) for g in grid_cols]
     rows, values = [], []
+    status = {0: "ok", 1: "non-finite", 2: "pitch limit"}
     for _, r in table.iterrows():
-        rows.append([str(r[c]) if c in ("run_id", "status") or c in grid_cols else _num(r[c])
+        rows.append([status.get(int(r[c]), "?") if c == "status" else
+                     str(r[c]) if c == "run_id" or c in grid_cols else _num(r[c])
                      for c, _ in cols])
-        values.append([r[c] if c == "run_id" or c in grid_cols else float(r[c])
-                       for c, _ in cols])
+        # a run that never settled sorts as the worst (∞), as summary.md ranks it
+        values.append([r[c] if c == "run_id" or c in grid_cols else
+                       (np.inf if np.isnan(float(r[c])) else float(r[c])) for c, _ in cols])
     page.table([h for _, h in cols], rows, values, table_id="runs", scroll=True)
     page.paragraph("The full per-run table is runs.parquet / runs.csv.", note=True)
     return page.write(Path(out) / "report.html")
