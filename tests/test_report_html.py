@@ -116,6 +116,7 @@ def pages(tmp_path_factory):
         r = runner.invoke(app, [cmd, str(d / src), "--out", str(d / cmd), *extra])
         assert r.exit_code == 0, r.output
         assert html_report.INSTALL_HINT not in r.output
+        assert f"{d / cmd}/report.html" in r.output  # the command names the page it wrote
         out[cmd] = d / cmd / "report.html"
         assert out[cmd].is_file()
     return out

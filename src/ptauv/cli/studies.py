@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -73,7 +73,7 @@ def sweep_cmd(
                 frac = (f"a fraction {mean:.3f} of the {len(bounded)} runs settled within their "
                         f"bound (95 % "
                         f"interval [{lo:.3f}, {hi:.3f}])")
-            say(f"{frac}; summary: {out}/summary.md")
+            say(f"{frac}; summary: {out}/summary.md" + _html(out))
 
 
 @app.command("compare")
@@ -106,7 +106,12 @@ def compare_cmd(
              "chunk")
         run_compare(cmp, out, workers=workers, scheduler=scheduler, resume=resume,
                     overwrite=overwrite, progress=progress, figures=figures, log=say)
-        say(f"table: {out}/table.md; report: {out}/report.md")
+        say(f"table: {out}/table.md; report: {out}/report.md" + _html(out))
+
+
+def _html(out: Any) -> str:
+    """`` and report.html`` when the study wrote its explorable page (docs/report_html.md)."""
+    return f" and {out}/report.html" if (Path(out) / "report.html").is_file() else ""
 
 
 @app.command("falsify")
@@ -136,7 +141,7 @@ def falsify_cmd(
         say(f"search worst {b:.6g}, Monte Carlo worst "
              f"{s['monte_carlo_best']['objective']:.6g}; "
              + ("claim FALSIFIED; " if s["falsified"] else "")
-             + f"worst case: {out}/worst.toml; report: {out}/report.md")
+             + f"worst case: {out}/worst.toml; report: {out}/report.md" + _html(out))
 
 
 @app.command("tune")
