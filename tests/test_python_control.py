@@ -248,3 +248,22 @@ def test_the_six_dof_bluerov2_plant_with_thrusters():
     # inside the thrusters' envelope the allocation delivers τ: B is M⁻¹ in the ν rows
     M_inv = np.stack([np.asarray(scn.vehicle.M_inv_mul(e)) for e in jnp.eye(6)], 1)
     np.testing.assert_allclose(B[6:], M_inv, rtol=1e-6, atol=1e-9)
+
+
+def test_a_file_gives_the_linear_gain_as_one_matrix_K(tmp_path):
+    from ptauv.scenario import ScenarioError, load_scenario
+
+    K = np.hstack([np.diag([500.0, 1000, 1000, 500, 500]), np.diag([300.0, 600, 600, 300, 300])])
+    K[0, 4] = 2.5  # an off-diagonal entry survives the split
+    rows = ", ".join("[" + ", ".join(f"{v:g}" for v in r) + "]" for r in K)
+    f = tmp_path / "k.toml"
+    f.write_text(f'[controller]\nkind = "linear"\nK = [{rows}]\n')
+    ctrl = load_scenario(f).scenario.controller
+    np.testing.assert_array_equal(ctrl.kp, K[:, :5])
+    np.testing.assert_array_equal(ctrl.kd, K[:, 5:])
+    for bad, field in (("K = [[1, 2], [3, 4]]", "K = 'a matrix of shape \\(2, 2\\)'"),
+                       ("K = [[1, 2, 3], [4]]", "K = 'rows of different lengths'"),
+                       (f"K = [{rows}]\nkp = [[1.0]]", "K = 'given with kp'")):
+        f.write_text(f'[controller]\nkind = "linear"\n{bad}\n')
+        with pytest.raises(ScenarioError, match=f"controller.{field}"):
+            load_scenario(f)

@@ -1,9 +1,8 @@
 """Blocks: frozen, validated parameter containers that are also JAX pytrees — each parameter
-defined once, on the block.
-
-A block is a frozen dataclass whose fields are declared with :func:`param` (a number or a
-5-vector in DOF order, with its default, units, description and allowed range) or
-:func:`option` (a static choice that changes the computation, part of the pytree structure).
+defined once, on the block. A block is a frozen dataclass whose fields are declared with
+:func:`param` (a number or a 5-vector in DOF order, with its default, units, description and
+allowed range) or :func:`option` (a static choice that changes the computation, part of the
+pytree structure).
 Everything else derives from these declarations:
 
 - validation of concrete values in ``__post_init__`` (a :class:`ParameterError` naming the
@@ -92,8 +91,8 @@ class Param:
 
     ``gt``/``ge``/``lt``/``le`` bound every element; ``units`` and ``doc`` describe it (units
     of a vector may be given per component as a tuple); ``why`` explains the range in messages.
-    ``optional`` allows ``None`` (e.g. a sampling period that may be absent).
-    """
+    ``optional`` allows ``None`` (e.g. a sampling period that may be absent); ``matrix``: rows of
+    values (files: a list of lists; a tuple-of-tuples default implies it)."""
 
     default: Any
     units: str | tuple[str, ...] = ""
@@ -112,6 +111,7 @@ class Param:
     integer: bool = False
     dof: bool = False
     scalar_ok: bool = False
+    matrix: bool = False
 
     def bounds(self) -> dict[str, float]:
         return {k: v for k in ("gt", "ge", "lt", "le") if (v := getattr(self, k)) is not None}

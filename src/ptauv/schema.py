@@ -40,9 +40,10 @@ def _param_type(spec: Param) -> tuple[Any, Any]:
         default = list(default)
     elif spec.integer and default is not None:
         default = int(default)
-    matrix = isinstance(default, list) and bool(default) and isinstance(default[0], tuple)
+    matrix = spec.matrix or (isinstance(default, list) and bool(default)
+                             and isinstance(default[0], tuple))
     if matrix:  # a gain matrix (rows of values): its block checks the shape
-        default = [list(row) for row in default]
+        default = None if default is None else [list(row) for row in default]
         typ: Any = Annotated[list[Annotated[list[elem], Field(min_length=1)]],
                              Field(min_length=1, description=desc)]
     elif spec.dof:  # one per DOF of the vehicle: the scenario checks the length

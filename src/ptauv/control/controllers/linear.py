@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-from ...blocks import ParameterError, param, pytree_block
+from ...blocks import Param, ParameterError, param, pytree_block
 from ...model.params import VehicleParams
 from ...model.plant import reference_feedforward
 from ...registry import register
@@ -54,9 +54,37 @@ class LinearStateFeedback(Controller):
     kd: Any = param(_KD, units=_GAIN_UNITS.replace("per m, rad", "per m/s, rad/s"),
                     doc="K_d: the n × n gain on η̇_e (rows: τ)", dof=True)
 
+    file_inputs: ClassVar[dict[str, Param]] = {
+        "K": Param(None, optional=True, matrix=True, name="K", units=_GAIN_UNITS,
+                   doc="K = [K_p K_d], the n × 2n gain on [η_e; η̇_e] (e.g. control.lqr's); "
+                   "instead of kp and kd"),
+    }
+
     logged: ClassVar[dict[str, Logged]] = {
         "tau_ff": Logged("reference feed-forward τ_ff", "N, N, N, N·m, N·m", "body"),
     }
+
+    @classmethod
+    def apply_inputs(cls, table: dict[str, Any]) -> dict[str, Any]:
+        """A file's ``K`` (n × 2n) split into ``kp`` and ``kd``."""
+        table = dict(table)
+        K = table.pop("K", None)
+        if K is None:
+            return table
+        for name, default in (("kp", _KP), ("kd", _KD)):  # a validated table holds defaults
+            if name in table and not np.array_equal(np.asarray(table[name], dtype=float),
+                                                    np.asarray(default)):
+                raise ParameterError("K", f"given with {name}", "K alone, or kp and kd")
+        allowed = "an n × 2n matrix: one row per τ component, the columns [η_e, η̇_e]"
+        try:
+            K = np.asarray(K, dtype=float)
+        except (TypeError, ValueError):
+            raise ParameterError("K", "rows of different lengths", allowed) from None
+        if K.ndim != 2 or K.shape[1] != 2 * K.shape[0]:
+            raise ParameterError("K", f"a matrix of shape {K.shape}", allowed)
+        n = K.shape[0]
+        table["kp"], table["kd"] = K[:, :n].tolist(), K[:, n:].tolist()
+        return table
 
     def _validate(self) -> None:
         for name in ("kp", "kd"):
