@@ -238,3 +238,21 @@ def test_more_arguments_are_checked_and_numpy_numbers_accepted():
     venv = ge.AUVTrackingVectorEnv(num_envs=2, t_final=0.1)
     with pytest.raises(ParameterError, match="seed"):
         venv.reset(seed=[1, 2])
+
+
+def test_without_gymnasium_the_import_says_how_to_get_it():
+    import subprocess
+    import sys
+
+    code = ("import sys; sys.modules['gymnasium'] = None\n"
+            "try:\n    import ptauv.interop.gymnasium_env\n"
+            "except ImportError as e:\n    print(e)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert "pip install 'ptauv[gym]'" in out
+    code = code.replace("gymnasium'] = None", "control'] = None").replace(
+        "import ptauv.interop.gymnasium_env", "import ptauv, ptauv.interop.python_control as p;"
+        " p.plant_system(ptauv.Scenario())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert "pip install 'ptauv[control]'" in out

@@ -21,11 +21,15 @@ import numbers
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
+try:
+    import gymnasium as gym
+    from gymnasium import spaces
+    from gymnasium.vector import AutoresetMode, VectorEnv
+except ImportError as exc:  # pragma: no cover - the extra is installed in the tests
+    raise ImportError("ptauv.interop.gymnasium_env needs Gymnasium: pip install 'ptauv[gym]'"
+                      ) from exc
 import jax
 import numpy as np
-from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
 
 from ..blocks import ParameterError, stack, unstack
 from ..scenario import ScenarioSpec, load_scenario
