@@ -147,6 +147,20 @@ class Page:
         return path
 
 
+def note(fig: Any, text: str) -> Any:
+    """``fig`` with ``text`` written above its plot area (what a figure cannot draw)."""
+    fig.add_annotation(text=text, showarrow=False, xref="paper", yref="paper", x=0.0, y=1.06,
+                       xanchor="left")
+    return fig
+
+
+def _left_out(fig: Any, n: int, where: str = "") -> Any:
+    if n:
+        note(fig, f"{n} run(s) without a finite value (never settled, stopped or diverged"
+             f"{where}) are not shown")
+    return fig
+
+
 def box_by_group(values: dict[str, list[tuple[str, float, str]]], title: str, y_label: str,
                  log: bool = False) -> Any:
     """One box (with every point, hover: the run) per group (e.g. controller) along a category
@@ -165,11 +179,7 @@ def box_by_group(values: dict[str, list[tuple[str, float, str]]], title: str, y_
                              + _hover(group) + "</extra>"))
     fig.update_layout(title=title, boxmode="group", yaxis_title=y_label,
                       yaxis_type="log" if log else "linear", legend_title_text="click to toggle")
-    if dropped:
-        fig.add_annotation(text=f"{dropped} run(s) without a finite value (never settled, "
-                           "stopped or diverged: ∞ in the table) are not shown", showarrow=False,
-                           xref="paper", yref="paper", x=0.0, y=1.06, xanchor="left")
-    return fig
+    return _left_out(fig, dropped, ": ∞ in the table")
 
 
 def lines(series: dict[str, tuple[Sequence[float], Sequence[float]]], title: str,
@@ -203,8 +213,4 @@ def scatter(groups: dict[str, tuple[Sequence[float], Sequence[float], Sequence[s
                                  "<extra></extra>"))
     fig.update_layout(title=title, xaxis_title=x_label, yaxis_title=y_label,
                       legend_title_text="click to toggle")
-    if dropped:
-        fig.add_annotation(text=f"{dropped} run(s) without a finite value (never settled, "
-                           "stopped or diverged) are not shown", showarrow=False, xref="paper",
-                           yref="paper", x=0.0, y=1.06, xanchor="left")
-    return fig
+    return _left_out(fig, dropped)

@@ -23,7 +23,7 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 from .provenance import (  # noqa: F401  (re-exported: one import for commands)
@@ -67,6 +67,13 @@ SIGNATURES = (("sweep.json", "sweep"), ("compare.json", "compare"), ("falsify.js
 """How the owner of a directory written before the marker existed is recognised."""
 PTAUV_NAMES = frozenset(n for names in COMMAND_OUTPUTS.values() for n in names) | set(COMMON)
 """Every top-level name ptauv writes into an output directory."""
+
+def md_table(head: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
+    """The lines of a Markdown table: the header, its separator and one line per row (the
+    reports write their tables with it; report.html shows the same cells)."""
+    return (["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+            + ["| " + " | ".join(r) + " |" for r in rows])
+
 
 _HELD: dict[Path, int] = {}
 """Directories this process holds the lock of → the lock file's descriptor."""

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from ..frames import dofs_in_table
+from ..outputs import md_table
 
 METRICS: tuple[tuple[str, str, bool], ...] = (
     ("settling_overall_s", "settling time [s]", False),
@@ -141,14 +142,6 @@ def table_cells(agg: pd.DataFrame) -> tuple[list[str], list[list[str]], list[lis
     return head, rows, values
 
 
-def markdown_table(agg: pd.DataFrame) -> str:
-    """table.md: one row per controller × scenario; Monte Carlo cells show "median (worst)"."""
-    head, rows, _ = table_cells(agg)
-    L = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    L += ["| " + " | ".join(cells) + " |" for cells in rows]
-    return "\n".join(L) + "\n"
-
-
 def rankings(agg: pd.DataFrame, scenarios: list[str]) -> list[str]:
     """Per metric, per scenario: controllers from best to worst by median (ties by worst)."""
     L = []
@@ -230,7 +223,8 @@ def write_outputs(cmp: Any, table: pd.DataFrame, out: Path, figures: bool = True
     table = add_derived(table, tol)
     agg = aggregate(table, controllers, scenarios)
     agg.to_csv(out / "table.csv", index=False)
-    md = markdown_table(agg)
+    results = table_cells(agg)  # table.md, report.md and report.html
+    md = "\n".join(md_table(*results[:2])) + "\n"
     (out / "table.md").write_text(f"# Comparison `{cmp.spec.name}`\n\n" + md + _legend())
     figs = make_figures(cmp, table, out) if figures else []
     L = [f"# Comparison `{cmp.spec.name}`\n"]
@@ -241,9 +235,8 @@ def write_outputs(cmp: Any, table: pd.DataFrame, out: Path, figures: bool = True
              "pair alone with `ptauv run DIR/scenarios/SCENARIO/CONTROLLER.toml` (nominal "
              "scenarios; for a Monte Carlo scenario that file is the centre of its sample).\n")
     L.append("## Scenarios\n")
-    s_head, s_rows = scenario_cells(cmp)
-    L.append("| " + " | ".join(s_head) + " |\n" + "|---" * len(s_head) + "|")
-    L += ["| " + " | ".join(r) + " |" for r in s_rows]
+    scen_table = scenario_cells(cmp)
+    L += md_table(*scen_table)
     if any(s.sweep.cells[0].spec.config.precision == "float32" for s in cmp.scenarios):
         L.append("\nThe loop ran in **float32** (docs/precision.md): verdicts and settling "
                  "times as float64's to one log interval in the measured studies; the error "
@@ -269,7 +262,7 @@ def write_outputs(cmp: Any, table: pd.DataFrame, out: Path, figures: bool = True
     if available():
         from .report_html import write_html
 
-        write_html(cmp, table, scenario_cells(cmp), table_cells(agg), legend(), METRICS, out)
+        write_html(cmp, table, scen_table, results, legend(), METRICS, out)
     else:
         log(INSTALL_HINT)
 

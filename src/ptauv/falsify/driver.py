@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..outputs import md_table
 from .search import CMAES, Problem, objective
 from .spec import Falsification
 
@@ -203,15 +204,15 @@ def run_falsify(fz: Falsification, out: Path, *, overwrite: bool = False,
         "timing": res["timing"],
     }
     (out / "falsify.json").write_text(json.dumps(summary, indent=2, default=float))
-    report = _report(fz, summary)
+    methods, coordinates = method_rows(summary), coordinate_rows(summary)  # .md and .html
+    report = _report(fz, summary, methods, coordinates)
     (out / "report.md").write_text(report)
     from ..html_report import INSTALL_HINT, available
 
     if available():
         from .report_html import write_html
 
-        write_html(summary, res["rows"], report, method_rows(summary),
-                   coordinate_rows(summary), out)
+        write_html(summary, res["rows"], report, methods, coordinates, out)
     else:
         log(INSTALL_HINT)
     write_provenance(out, start=start, inputs=[fz.source, *fz.base.inputs],
@@ -219,7 +220,11 @@ def run_falsify(fz: Falsification, out: Path, *, overwrite: bool = False,
     return summary
 
 
-def method_rows(s: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+Table = tuple[list[str], list[list[str]]]
+"""A report table: its header and rows of cells."""
+
+
+def method_rows(s: dict[str, Any]) -> Table:
     """The search-against-Monte-Carlo table of report.md and report.html."""
     b, m, kind = s["search_best"], s["monte_carlo_best"], s["objective"]
     head = ["method", "cost [simulations]", f"best {kind}" + (" ρ" if kind == "robustness"
@@ -241,7 +246,7 @@ def method_rows(s: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
     return head, rows
 
 
-def coordinate_rows(s: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+def coordinate_rows(s: dict[str, Any]) -> Table:
     """The searched coordinates with their range and the worst case's value."""
     w = s["monte_carlo_best"] if s["worst_from"] == "monte_carlo" else s["search_best"]
     return (["coordinate", "low", "high", "worst"],
@@ -249,16 +254,16 @@ def coordinate_rows(s: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
              for d in s["searched"]])
 
 
-def _report(fz: Falsification, s: dict[str, Any]) -> str:
+def _report(fz: Falsification, s: dict[str, Any], methods: Table, coordinates: Table) -> str:
+    """report.md from the summary and its two tables (:func:`method_rows`,
+    :func:`coordinate_rows`)."""
     b, m = s["search_best"], s["monte_carlo_best"]
     kind = s["objective"]
-    head, rows = method_rows(s)
     lines = [f"# Falsification `{s['name']}`", "",
              f"Base `{s['base']}`; objective **{kind}**"
              + (f", scored for t ≥ {s['window_start_s']:g} s" if kind != "peak_input" else "")
-             + f"; budget {s['budget']} simulations, batch {s['batch']}.", "",
-             "| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
+             + f"; budget {s['budget']} simulations, batch {s['batch']}.", ""]
+    lines += md_table(*methods)
     lines.append("")
     if b is not None:
         diff = b["objective"] - m["objective"]
@@ -272,9 +277,7 @@ def _report(fz: Falsification, s: dict[str, Any]) -> str:
                      "searched); that is evidence, not proof.")
     lines += ["", f"Worst case ({s['worst_from']}): `worst.toml` (run it with `ptauv run`); "
               f"re-run objective {s['worst_objective_rerun']:.6g}.", ""]
-    head, rows = coordinate_rows(s)
-    lines += ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    lines += md_table(*coordinates)
     t = s["timing"]
     how = ("measured" if fz.spec.gradient.cost == "measured" else
            f"as set in the file; measured here: {t.get('gradient_cost_measured', math.nan):.3g}")

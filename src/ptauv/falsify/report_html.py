@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..html_report import Page, plain
+from ..html_report import Page, note, plain
 
 Table = tuple[list[str], list[list[str]]]
 
@@ -61,9 +61,8 @@ def write_html(s: dict[str, Any], history: list[dict[str, Any]], report: str, me
                              y=[float(b) if np.isfinite(b) else (top if b > 0 else None)
                                 for b in best], mode="lines", name="best so far"))
     if failed:
-        fig.add_annotation(text=f"{failed} evaluation(s) failed (diverged or pitch limit: "
-                           "objective +∞), drawn at the top", showarrow=False, xref="paper",
-                           yref="paper", x=0.0, y=1.06, xanchor="left")
+        note(fig, f"{failed} evaluation(s) failed (diverged or pitch limit: objective +∞), "
+             "drawn at the top")
     fig.update_layout(title=f"search history: {plain(s['objective'])} of every simulated point",
                       xaxis_title="evaluation (in order)", yaxis_title=s["objective"],
                       legend_title_text="click to toggle")

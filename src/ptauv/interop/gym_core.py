@@ -14,11 +14,11 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from ..control.discrete import Command, actuate
+from ..control.discrete import Command
 from ..integrate import rk4_step
 from ..model.plant import J_mul, trig
 from ..sim.dynamics import initial_state, true_measurement
-from ..sim.sampled import plant_rate
+from ..sim.sampled import held_command, plant_rate
 from ..sim.scenario import Scenario
 from ..sim.state import LoopState
 
@@ -112,8 +112,7 @@ def command(scn: Scenario, spec: Spec, action: Array, t: Array) -> Command:
     mid, half = scale(scn, spec)
     value = mid + half * jnp.clip(jnp.asarray(action, dtype=float), -1.0, 1.0)
     if spec.action == "force":
-        box, applied, f = actuate(value, scn.actuator.tau_max, scn.thrusters, t)
-        return Command(value, box, applied, f, jnp.zeros_like(value), {})
+        return held_command(scn, value, t)
     B = scn.thrusters.allocator_view(t)[0]
     tau = B @ value
     return Command(tau, tau, tau, value, jnp.zeros_like(tau), {})

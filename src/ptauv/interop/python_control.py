@@ -34,10 +34,16 @@ import numpy as np
 from jax.flatten_util import ravel_pytree
 
 from ..blocks import ParameterError
-from ..control.discrete import Command, actuate, init, start, step
+from ..control.discrete import init, start, step
 from ..sim.config import SimConfig
 from ..sim.dynamics import initial_state, true_measurement
-from ..sim.sampled import constant_current, discrete_controller, plant_rate, plant_steps
+from ..sim.sampled import (
+    constant_current,
+    discrete_controller,
+    held_command,
+    plant_rate,
+    plant_steps,
+)
 from ..sim.scenario import Scenario
 from ..sim.state import LoopState
 from .lqr import lqr_controller, tracking_error_jacobian, tracking_error_system
@@ -60,7 +66,9 @@ scenario's disturbance then off)."""
 
 
 # -- checks -------------------------------------------------------------------------------------
-def _check_plant_scenario(scn: Scenario, disturbance: str) -> None:
+def _model(scn: Scenario, disturbance: str) -> Scenario:
+    """The scenario the plant system integrates (its disturbance off with
+    ``disturbance="input"``), after the plant's refusals."""
     if disturbance not in DISTURBANCE_MODES:
         raise ParameterError("disturbance", disturbance, f"one of {list(DISTURBANCE_MODES)}")
     if scn.sensors is not None:
@@ -71,6 +79,22 @@ def _check_plant_scenario(scn: Scenario, disturbance: str) -> None:
     except ValueError as exc:
         raise ParameterError("current.model", "gauss_markov",
                              "constant (or no [current])", str(exc)) from None
+    if disturbance == "input":
+        from ..model.disturbances import NoDisturbance
+
+        return dataclasses.replace(scn, disturbance=NoDisturbance())
+    return scn
+
+
+def _inputs(scn: Scenario, disturbance: str) -> list[str]:
+    """The plant system's input names: τ_c, then d with ``disturbance="input"``."""
+    return force_names(scn) + (force_names(scn, "d") if disturbance == "input" else [])
+
+
+def _step_count(t: float, dt: float) -> int:
+    """The simulator's step count k at a sample time t = k·dt (python-control's k·T can differ
+    from k·dt in the last bit)."""
+    return round(float(t) / dt)
 
 
 def _steps(period: float, dt: float) -> int:
@@ -85,12 +109,6 @@ def _steps(period: float, dt: float) -> int:
 
 
 # -- compiled pieces (the scenario is an argument: same structure, one program) ----------------
-def _held(scn: Scenario, tau_c: Any, t: Any) -> Command:
-    """The command the plant's actuators receive: τ_c, saturated (and allocated) at t."""
-    box, applied, f = actuate(tau_c, scn.actuator.tau_max, scn.thrusters, t)
-    return Command(tau_c, box, applied, f, jnp.zeros_like(tau_c), {})
-
-
 def _plant(scn: Scenario, z: Any) -> LoopState:
     n = type(scn.vehicle).n_dof()
     thr = z[2 * n:] if scn.thrusters is not None and scn.thrusters.dynamics else ()
@@ -110,8 +128,8 @@ def _split(scn: Scenario, u: Any) -> tuple[Any, Any]:
 @jax.jit
 def _rate(scn: Scenario, t: Any, z: Any, u: Any) -> Any:
     tau, d = _split(scn, u)
-    return _flat(plant_rate(scn, t, _plant(scn, z), _held(scn, tau, t), constant_current(scn),
-                            d))
+    return _flat(plant_rate(scn, t, _plant(scn, z), held_command(scn, tau, t),
+                            constant_current(scn), d))
 
 
 @jax.jit
@@ -121,18 +139,12 @@ def _output(scn: Scenario, z: Any) -> Any:
 
 def _zoh(scn: Scenario, dt: float, n: int, k: Any, z: Any, u: Any) -> Any:
     tau, d = _split(scn, u)
-    X = plant_steps(scn, dt, n, _plant(scn, z), _held(scn, tau, k * dt), k,
+    X = plant_steps(scn, dt, n, _plant(scn, z), held_command(scn, tau, k * dt), k,
                     constant_current(scn), d)
     return _flat(X)
 
 
 _zoh_jit = jax.jit(_zoh, static_argnums=(1, 2))
-
-
-def _without_disturbance(scn: Scenario) -> Scenario:
-    from ..model.disturbances import NoDisturbance
-
-    return dataclasses.replace(scn, disturbance=NoDisturbance())
 
 
 # -- systems ------------------------------------------------------------------------------------
@@ -153,12 +165,10 @@ def plant_system(scn: Scenario, *, period: float | None = None, dt: float = 1e-3
     Refused (:class:`~ptauv.blocks.ParameterError`): a ``[sensors]`` table, a Gauss–Markov
     current, an unknown ``disturbance`` mode, a period that is not a whole multiple of dt."""
     ct = require_control()
-    _check_plant_scenario(scn, disturbance)
-    model = _without_disturbance(scn) if disturbance == "input" else scn
-    inputs = force_names(scn) + (force_names(scn, "d") if disturbance == "input" else [])
+    model = _model(scn, disturbance)
     x0 = np.asarray(ravel_plant(scn))
-    common = dict(inputs=inputs, outputs=measurement_names(scn), states=state_names(scn),
-                  name=name)
+    common = dict(inputs=_inputs(scn, disturbance), outputs=measurement_names(scn),
+                  states=state_names(scn), name=name)
     out = lambda t, x, u, params: np.asarray(_output(model, jnp.asarray(x)))  # noqa: E731
     if period is None:
         def upd(t: float, x: Any, u: Any, params: Any) -> Any:
@@ -170,7 +180,7 @@ def plant_system(scn: Scenario, *, period: float | None = None, dt: float = 1e-3
         n = _steps(period, dt)
 
         def upd(t: float, x: Any, u: Any, params: Any) -> Any:
-            k = round(float(t) / dt)  # the simulator's step count at the sample: t = k·dt
+            k = _step_count(t, dt)
             return np.asarray(_zoh_jit(model, dt, n, jnp.asarray(k), jnp.asarray(x),
                                        jnp.asarray(u, dtype=float)))
 
@@ -184,10 +194,6 @@ def ravel_plant(scn: Scenario) -> Any:
     return _flat(initial_state(scn)._replace(ctrl=(), obs=()))
 
 
-def _sample_k(t: float, cfg: SimConfig) -> int:
-    return round(float(t) / cfg.dt)
-
-
 def reference_system(scn: Scenario, cfg: SimConfig, *, name: str = "reference") -> Any:
     """The scenario's reference (η_d, η̇_d, η̈_d) [η frame] as a static discrete system (no
     state, no input; dt = ``cfg.control_period``), evaluated at the simulator's sample times
@@ -199,7 +205,7 @@ def reference_system(scn: Scenario, cfg: SimConfig, *, name: str = "reference") 
     def ref(s: Scenario, k: Any) -> Any:
         return jnp.concatenate(s.vehicle.lift_reference(s.reference(k * cfg.dt), s.reference))
 
-    out = lambda t, x, u, params: np.asarray(ref(scn, jnp.asarray(_sample_k(t, cfg))))  # noqa
+    out = lambda t, x, u, params: np.asarray(ref(scn, jnp.asarray(_step_count(t, cfg.dt))))  # noqa
     return ct.nlsys(None, out, inputs=0, outputs=reference_names(scn), dt=cfg.control_period,
                     name=name)
 
@@ -248,7 +254,7 @@ def controller_system(scn: Scenario, cfg: SimConfig, *, name: str = "controller"
         if memo.key != key:
             u = jnp.asarray(u, dtype=float)
             ref = (u[2 * n:3 * n], u[3 * n:4 * n], u[4 * n:5 * n])
-            k = _sample_k(t, cfg)
+            k = _step_count(t, cfg.dt)
             t_k = jnp.asarray(k) * cfg.dt
             if k == 0 and np.array_equal(z, z0):  # the first sample, as the simulator does it
                 cmd, new = start(dc, u[:2 * n], ref, t_k)
@@ -300,8 +306,7 @@ def plant_jacobian(scn: Scenario, x: Any, u: Any, t: float = 0.0, *,
                    disturbance: str = "scenario") -> tuple[np.ndarray, np.ndarray]:
     """(A, B) = (∂ẋ/∂x, ∂ẋ/∂u) of the continuous :func:`plant_system` at (t, x, u), exact
     (forward-mode JAX). At a saturated input component the saturation's slope is 0."""
-    _check_plant_scenario(scn, disturbance)
-    model = _without_disturbance(scn) if disturbance == "input" else scn
+    model = _model(scn, disturbance)
     x_, u_ = _point(scn, x, u, disturbance)
     t_ = jnp.asarray(float(t))
     A, B = jax.jacfwd(lambda a, b: _rate(model, t_, a, b), argnums=(0, 1))(x_, u_)
@@ -321,8 +326,7 @@ def _vector(name: str, v: Any, names: list[str]) -> Any:
 
 def _point(scn: Scenario, x: Any, u: Any, disturbance: str) -> tuple[Any, Any]:
     """(x, u) checked against the plant's states and inputs (ParameterError naming them)."""
-    inputs = force_names(scn) + (force_names(scn, "d") if disturbance == "input" else [])
-    return _vector("x", x, state_names(scn)), _vector("u", u, inputs)
+    return _vector("x", x, state_names(scn)), _vector("u", u, _inputs(scn, disturbance))
 
 
 def linearize(scn: Scenario, x: Any, u: Any, t: float = 0.0, *,
@@ -332,9 +336,7 @@ def linearize(scn: Scenario, x: Any, u: Any, t: float = 0.0, *,
     too)."""
     ct = require_control()
     A, B = plant_jacobian(scn, x, u, t, disturbance=disturbance)
-    model = _without_disturbance(scn) if disturbance == "input" else scn
+    model = _model(scn, disturbance)
     C = np.asarray(jax.jacfwd(lambda a: _output(model, a))(_point(scn, x, u, disturbance)[0]))
-    ninputs = B.shape[1]
-    inputs = force_names(scn) + (force_names(scn, "d") if disturbance == "input" else [])
-    return ct.ss(A, B, C, np.zeros((C.shape[0], ninputs)), inputs=inputs,
+    return ct.ss(A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=_inputs(scn, disturbance),
                  outputs=measurement_names(scn), states=state_names(scn), name="plant_lin")

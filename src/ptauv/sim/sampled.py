@@ -11,7 +11,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from ..control.base import require_implementable
-from ..control.discrete import SAMPLED_WHY, Command, DiscreteController
+from ..control.discrete import SAMPLED_WHY, Command, DiscreteController, actuate
 from ..integrate import rk4_step
 from .config import SimConfig
 from .dynamics import closed_loop
@@ -34,6 +34,15 @@ def discrete_controller(scn: Scenario, cfg: SimConfig) -> DiscreteController:
                               model=scn.control_model(), tau_max=scn.actuator.tau_max,
                               thrusters=scn.thrusters, period=cfg.control_period,
                               substeps=cfg.control_every, delay=cfg.control_delay)
+
+
+def held_command(scn: Scenario, tau_c: Array, t: Array) -> Command:
+    """The command the plant's actuators receive for a commanded τ_c [N, N·m] at t [s]:
+    sat(τ_c), allocated to the thrusters with ``[thrusters]``
+    (:func:`~ptauv.control.discrete.actuate`); no disturbance estimate, no internals (only a
+    controller has them). For driving :func:`plant_rate` from outside a controller."""
+    box, applied, f = actuate(tau_c, scn.actuator.tau_max, scn.thrusters, t)
+    return Command(tau_c, box, applied, f, jnp.zeros_like(tau_c), {})
 
 
 def plant_rate(scn: Scenario, t: Array, x: LoopState, command: Command, vc: Any = (),

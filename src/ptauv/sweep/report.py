@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from ..frames import dofs_in_table
+from ..outputs import md_table
 from ..plots.sweep import dependence, ratio_histogram, saturation
 
 
@@ -59,10 +60,8 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path, log: Any = print) 
              + f"metrics on a {sweep.spec.log_interval} s grid (settling-time resolution). "
              f"Diverged or stopped runs: {int((~ok).sum())}.\n")
     L.append("## Fraction of runs within the predefined bound\n")
-    head, rows = cell_rows(table, grid_cols, dofs)
-    L.append("| " + " | ".join(head) + " |")
-    L.append("|---|" + "---|" * (len(head) - 1))
-    L += ["| " + " | ".join(r) + " |" for r in rows]
+    cells = cell_rows(table, grid_cols, dofs)  # summary.md and report.html
+    L += md_table(*cells)
     bounded = table[table["bound_s"].notna()]
     if len(bounded) == len(table):
         L.append(f"\nOverall: **{_within(table)}** of {len(table)} runs settle within their "
@@ -76,10 +75,7 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path, log: Any = print) 
     L.append("## Worst runs\n")
     rerun = (f"ptauv sweep {shlex.quote(str(Path(sweep.source).resolve()))} --out "
              f"{shlex.quote(str(out.resolve()))}")
-    head, rows = worst_rows(table, rerun)
-    L.append("| " + " | ".join(head) + " |")
-    L.append("|---|" + "---|" * (len(head) - 1))
-    L += ["| " + " | ".join(r) + " |" for r in rows]
+    L += md_table(*worst_rows(table, rerun))
     L.append("\n## Saturation\n")
     L.append("| DOF | runs saturating | mean fraction of time saturated | max | median "
              "max\\|τ_c\\|/τ_max |\n|---|---|---|---|---|")
@@ -104,7 +100,7 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path, log: Any = print) 
         names = {c: f"{c}: {cell_label(sub.iloc[0], grid_cols)}"
                  for c, sub in table.groupby("cell")}
         write_html(sweep, table, out, L[1:3] if sweep.spec.description else L[1:2],
-                   cell_rows(table, grid_cols, dofs), worst_rows(table, None), names)
+                   cells, worst_rows(table, None), names)
     else:
         log(INSTALL_HINT)
     return path
