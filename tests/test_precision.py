@@ -154,7 +154,71 @@ def test_float32_sin_cos_polynomial_error_against_numpy():
     with jax.enable_x64(False):
         big = [np.asarray(v) for v in f(jnp.asarray(np.float32([1e7, -3e9, 1e20, np.inf])))]
     assert all(np.all(np.abs(v[:3]) <= 1.0) for v in big) and all(np.isnan(v[3]) for v in big)
-    x64 = rng.uniform(-50, 50, 1000)
-    s64, c64 = f(jnp.asarray(x64))
-    np.testing.assert_array_equal(np.asarray(s64), np.asarray(jax.jit(jnp.sin)(x64)))
-    np.testing.assert_array_equal(np.asarray(c64), np.asarray(jax.jit(jnp.cos)(x64)))
+
+
+def test_float64_sin_cos_polynomial_error_against_numpy():
+    """ptauv.model.trig's float64 sin/cos polynomials (fdlibm's reduction and kernels in JAX
+    operations, what batches use) against NumPy's: ≤ 2 ulp of the result on |x| ≤ 1e9 rad
+    (1 ulp on |x| ≤ 100 rad), absolute error ≤ 1.2e-16 up to 1e12 rad and ≤ 1e-14 at 1e15 rad;
+    ±1 and ±1.2e-16 at the quadrant points; NaN for non-finite x."""
+    import jax.numpy as jnp
+
+    from ptauv.model import trig
+
+    rng = np.random.default_rng(7)
+    def poly(x):
+        with trig.float64_polynomials():
+            return trig.sincos(x)
+
+    f = jax.jit(poly)
+    for hi, max_ulp, max_abs in ((np.pi / 4, 1.0, 1.2e-16), (100.0, 1.0, 1.2e-16),
+                                 (1e5, 2.0, 1.2e-16), (1e9, 2.0, 1.2e-16),
+                                 (1e12, None, 1.2e-16), (1e15, None, 1e-14)):
+        x = np.concatenate([rng.uniform(-hi, hi, 400_000), [0.0, hi, -hi]])
+        s, c = (np.asarray(v) for v in f(jnp.asarray(x)))
+        assert s.dtype == np.float64
+        for got, ref in ((s, np.sin(x)), (c, np.cos(x))):
+            err = np.abs(got - ref)
+            assert np.max(err) <= max_abs, (hi, np.max(err))
+            if max_ulp is not None:
+                assert np.max(err / np.spacing(np.abs(ref))) <= max_ulp, hi
+    k = np.arange(-8, 9)
+    s, c = (np.asarray(v) for v in f(jnp.asarray(k * np.pi / 2)))
+    np.testing.assert_allclose(s, np.sin(k * np.pi / 2), rtol=0, atol=2.5e-16)
+    np.testing.assert_allclose(c, np.cos(k * np.pi / 2), rtol=0, atol=2.5e-16)
+    assert np.all(np.abs(s[k % 2 == 1]) == 1.0) and np.all(np.abs(c[k % 2 == 0]) == 1.0)
+    bad = [np.asarray(v) for v in f(jnp.asarray([np.inf, -np.inf, np.nan]))]
+    assert all(np.all(np.isnan(v)) for v in bad)
+    # the scalar and batched forms agree bit for bit (vmap is the batch)
+    x = rng.uniform(-30, 30, 64)
+    one = np.array([np.asarray(f(jnp.asarray(v))) for v in x]).T
+    np.testing.assert_array_equal(one, np.asarray(jax.jit(jax.vmap(poly))(x)))
+
+
+def test_batches_use_the_float64_polynomials_and_single_runs_xlas_sin_cos():
+    """Which sin/cos each float64 program holds (decided at trace time, ``trig``'s context):
+    a batch's closed loop has no XLA ``sine``/``cosine`` left (all polynomials), a single run's
+    keeps them (the program of before the polynomials); the context is off again afterwards.
+    Both reproduce the other to rounding."""
+    import jax.numpy as jnp
+
+    from ptauv.model import trig
+
+    scn = ptauv.Scenario()
+    cfg = dataclasses.replace(F32, precision="float64")
+    batch = stack([scn, scn])
+    axes = (0,) * len(jax.tree_util.tree_leaves(batch))
+    text_b = engine._run_batch.lower(batch, cfg, None, True, axes, 2, False).as_text()
+    text_1 = engine.run_compiled.lower(scn, cfg).as_text()
+    for op in ("stablehlo.sine", "stablehlo.cosine"):
+        assert op not in text_b and op in text_1
+    assert "stablehlo.round_nearest_even" in text_b
+    assert not trig._POLY64.get()
+    with trig.float64_polynomials():
+        assert trig._POLY64.get()
+        poly = jax.jit(trig.sincos)(jnp.asarray(0.3))
+    assert not trig._POLY64.get()
+    np.testing.assert_allclose(poly, (np.sin(0.3), np.cos(0.3)), rtol=2.3e-16)
+    one, both = ptauv.run(scn, cfg), ptauv.run_batch(batch, cfg)
+    np.testing.assert_allclose(np.asarray(both.logs["eta"])[1], np.asarray(one.logs["eta"]),
+                               rtol=0, atol=1e-12)

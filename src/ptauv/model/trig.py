@@ -1,10 +1,24 @@
-"""sin and cos for the closed loop: XLA's for float64 (the default loop is unchanged, bit for
-bit), a vectorisable polynomial for the float32 loop (:mod:`ptauv.sim.precision`).
+"""sin and cos for the closed loop: range reduction plus polynomial written in JAX operations,
+which XLA vectorises: always in float32 (:mod:`ptauv.sim.precision`), in float64 for batches
+(:func:`float64_polynomials`); single float64 runs keep XLA's ``sin``/``cos``.
 
-XLA's CPU backend evaluates float32 ``sin``/``cos`` element by element (about 10 ns each on
-x86-64, measured in ``benchmarks/RESULTS.md``), while a range reduction plus polynomial written
-in JAX operations is plain multiply-add that XLA vectorises (about 1.3 ns for both). The
-reduction is Cody–Waite with π/2 split in three float32 parts (Cephes' DP1, DP2, DP3 for π/4,
+XLA's CPU backend evaluates ``sin``/``cos`` element by element in both precisions (float64 sin
+and cos together about 38 ns per element on the 2-core x86-64 VM, float32 about 21 ns; measured
+in ``benchmarks/RESULTS.md``), while a Cody–Waite reduction plus a minimax polynomial is plain
+multiply-add that XLA vectorises (float64 about 4 ns for both, float32 about 1.3 ns). The Case 1
+loop evaluates 15 sines and cosines per run per RK4 stage (attitude, reference, disturbance).
+
+**float64**: x = n·π/2 + r with n = round(2x/π) and π/2 split in three parts of 33 bits
+(fdlibm's ``pio2_1``, ``pio2_2``, ``pio2_3`` from ``e_rem_pio2.c``: n·pio2_1 and n·pio2_2 are
+exact for |n| < 2²⁰); sin r and cos r by fdlibm's ``__kernel_sin`` / ``__kernel_cos``
+polynomials on [−π/4, π/4] (coefficients S1…S6 and C1…C6 of ``k_sin.c`` / ``k_cos.c``, Sun
+Microsystems 1993, as in FreeBSD's msun; Remez error ≤ 2⁻⁵⁸), the quadrant chosen by selects
+computed in floating point (n − 4⌊n/4⌋: no integer conversion, which AVX2 has no vector
+instruction for). Error measured against NumPy (``tests/test_precision.py``): ≤ 2 ulp for
+|x| ≤ 1e9 rad, absolute error ≤ 1.2e-16 for |x| ≤ 1e12 rad and ≤ 1e-14 at 1e15 rad (there an
+angle's own spacing is 0.125 rad). ``sin(−0.0)`` is +0.0; non-finite x gives NaN.
+
+**float32**: Cody–Waite with π/2 split in three float32 parts (Cephes' DP1, DP2, DP3 for π/4,
 doubled; C1 and C2 have 8 and 11 significant bits, so k·C1 and k·C2 are exact for |k| < 2¹³,
 |x| < 1.2e4 rad); the polynomials are Cephes' ``sinf`` / ``cosf`` minimax fits on
 [−π/4, π/4] (S. L. Moshier, Cephes Math Library, ``sinf.c``; the same constants as
@@ -12,9 +26,17 @@ J. Pommier's ``sse_mathfun.h``). Error measured against NumPy's float64 values
 (``tests/test_precision.py``): ≤ 3 float32 ulp on |x| ≤ 100 rad, absolute error ≤ 1e-7 on
 |x| ≤ 1.2e4 rad. Beyond that the reduction loses accuracy (a float32 angle of 1e7 rad has no
 phase left anyway: its spacing is 1 rad); the values are clipped to [−1, 1] for every x.
+
+A float64 ``log`` written the same way (fdlibm's ``e_log.c``, exponent and mantissa taken
+apart by bit operations) ran at 1.7 ns against XLA's 4.6 ns per element in isolation, but made
+the Case 1 batch 40 % slower inside the loop's fusions: not used (``benchmarks/RESULTS.md``).
 """
 
 from __future__ import annotations
+
+import contextlib
+import contextvars
+from collections.abc import Iterator
 
 import jax.numpy as jnp
 import numpy as np
@@ -42,21 +64,68 @@ def _sincos32(x: Array) -> tuple[Array, Array]:
     return jnp.clip(sin, -one, one), jnp.clip(cos, -one, one)
 
 
+# fdlibm (e_rem_pio2.c, k_sin.c, k_cos.c): 2/π, π/2 in three 33-bit parts, the kernels' fits
+_INVPIO2 = 6.36619772367581382433e-01
+_PIO2 = (1.57079632673412561417e+00, 6.07710050630396597660e-11, 2.02226624871116645580e-21)
+_S64 = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+        2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
+_C64 = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+        -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+
+
+def _sincos64(x: Array) -> tuple[Array, Array]:
+    n = jnp.round(x * _INVPIO2)
+    r = ((x - n * _PIO2[0]) - n * _PIO2[1]) - n * _PIO2[2]  # x − n·π/2 in [−π/4, π/4]
+    z = r * r
+    w = z * z
+    S, C = _S64, _C64
+    s = r + z * r * (S[0] + z * (S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5])))
+    rc = z * (C[0] + z * (C[1] + z * C[2])) + w * w * (C[3] + z * (C[4] + z * C[5]))
+    hz = 0.5 * z
+    v = 1.0 - hz
+    c = v + (((1.0 - v) - hz) + z * rc)  # fdlibm's compensated 1 − z/2 + z·rc
+    q = n - 4.0 * jnp.floor(0.25 * n)  # the quadrant 0…3, exact in floating point
+    odd = (q == 1.0) | (q == 3.0)
+    sin = jnp.where(q >= 2.0, -1.0, 1.0) * jnp.where(odd, c, s)
+    cos = jnp.where((q == 1.0) | (q == 2.0), -1.0, 1.0) * jnp.where(odd, s, c)
+    return sin, cos
+
+
+_POLY64 = contextvars.ContextVar("ptauv_float64_polynomials", default=False)
+
+
+@contextlib.contextmanager
+def float64_polynomials(on: bool = True) -> Iterator[None]:
+    """While tracing inside this context, float64 :func:`sincos` / :func:`sin` / :func:`cos`
+    are this module's polynomials instead of XLA's ``sin``/``cos`` (float32 always uses the
+    polynomials). The simulator turns it on for batches (:func:`ptauv.sim.engine.simulate_pure`
+    with ``axes``), where the polynomials vectorise across runs and a Case 1 sweep batch runs
+    9–12 % faster, and leaves single runs on XLA's (there the scalar polynomial gains nothing and
+    costs ~25 % more compile time; measured in ``benchmarks/RESULTS.md``). The choice is made
+    at trace time: it is part of the compiled program."""
+    token = _POLY64.set(bool(on))
+    try:
+        yield
+    finally:
+        _POLY64.reset(token)
+
+
 def sincos(x: Array) -> tuple[Array, Array]:
-    """(sin x, cos x), x [rad]: XLA's for float64, the polynomial for float32."""
+    """(sin x, cos x), x [rad]: the polynomials for float32, and for float64 inside
+    :func:`float64_polynomials`; XLA's otherwise."""
     x = jnp.asarray(x)
     if x.dtype == jnp.float32:
         return _sincos32(x)
+    if _POLY64.get():
+        return _sincos64(x)
     return jnp.sin(x), jnp.cos(x)
 
 
 def sin(x: Array) -> Array:
     """sin x (see :func:`sincos`)."""
-    x = jnp.asarray(x)
-    return _sincos32(x)[0] if x.dtype == jnp.float32 else jnp.sin(x)
+    return sincos(x)[0]
 
 
 def cos(x: Array) -> Array:
     """cos x (see :func:`sincos`)."""
-    x = jnp.asarray(x)
-    return _sincos32(x)[1] if x.dtype == jnp.float32 else jnp.cos(x)
+    return sincos(x)[1]

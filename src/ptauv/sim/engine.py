@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from functools import partial
+from functools import partial, wraps
 from typing import Any
 
 import jax
@@ -24,6 +24,7 @@ from jax.flatten_util import ravel_pytree
 
 from ..control.discrete import DiscreteState
 from ..integrate import rk4_step
+from ..model import trig
 from ..pytrees import ensure_registered
 from . import online, precision
 from .config import FLOAT32_MAX_STEPS, SimConfig
@@ -103,7 +104,16 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         vg = jax.vmap(g, in_axes=(list(axes), *rest_axes), axis_size=size)
         return lambda s_, *rest: vg(jax.tree_util.tree_leaves(s_), *rest)
 
+    def trig_mode(fn: Any) -> Any:
+        """``fn`` traced with a batch's vectorisable float64 sin/cos (``ptauv.model.trig``)."""
+        @wraps(fn)  # (its name stays fn's: a single run's program is the one of before)
+        def traced_in_mode(*a: Any, **kw: Any) -> Any:
+            with trig.float64_polynomials(batched):
+                return fn(*a, **kw)
+        return traced_in_mode
+
     @jax.jit  # traced and lowered once however often it is called; XLA inlines it
+    @trig_mode
     def rhs(s_: Scenario, t: Array, x: Array, **kw: Any) -> tuple[Array, dict[str, Array]]:
         dX, o = closed_loop(s_, t, unravel(x), **kw)
         return ravel_pytree(dX)[0], o
@@ -121,10 +131,12 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         _, o = rhs(s_, k * dt, x, vc=vc, meas=meas, held=hold[0] if sampled else None)
         return {"eta": X.eta, "nu": X.nu, **o}
 
+    @trig_mode
     def sample_one(s_: Scenario, held: Array, x: Array, k: Array, vc: Any) -> Array:
         return s_.sensors.sample(held, true_measurement(s_, unravel(x), vc), k, dt,
                                  type(s_.vehicle).measurement_names())
 
+    @trig_mode
     def control_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any,
                     first: bool = False) -> tuple[Array, Any]:
         """Sampled control at step k: the discrete controller's step() on what it measures;
@@ -140,6 +152,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         xn = ravel_pytree(X._replace(ctrl=st.ctrl, obs=st.obs))[0]
         return xn, (cmd, st.pending)
 
+    @trig_mode
     def flat_init(s_: Scenario) -> Array:
         return ravel_pytree(initial_state(s_))[0]
 
