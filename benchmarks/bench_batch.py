@@ -10,7 +10,9 @@ can be compared by alternating processes on one core::
 
 The batch is the paper's Case 1 scenario with initial states drawn around IC1 (seed 0), metrics
 only (no trajectories), as one chunk of ``ptauv sweep`` runs it; best of ``--repeat`` calls after
-the compiling one. ``--c`` also runs the C yardstick (``bench_core.c_reference``).
+the compiling one (``--logged``: with the trajectories instead). ``--c`` also runs the C
+yardstick (``bench_core.c_reference``). ``bench_core.py`` runs its Case 1 batches through this
+script, one process each.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ def main() -> None:
     ap.add_argument("--precision", default="float64", choices=("float64", "float32"))
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--share", action="store_true", help="pass shared leaves once")
+    ap.add_argument("--logged", action="store_true",
+                    help="keep the trajectories (every log instant) instead of metrics only")
     ap.add_argument("--c", action="store_true", help="also time the C reference loop")
     args = ap.parse_args()
 
@@ -48,8 +52,8 @@ def main() -> None:
                           precision=args.precision)
 
     def call() -> None:
-        jax.block_until_ready(ptauv.run_batch(batch, cfg, metrics=mi, logs=False,
-                                              share=args.share))
+        kw = {} if args.logged else {"metrics": mi, "logs": False, "share": args.share}
+        jax.block_until_ready(ptauv.run_batch(batch, cfg, **kw))
 
     t0 = time.perf_counter()
     call()
@@ -60,9 +64,10 @@ def main() -> None:
         call()
         best = min(best, time.perf_counter() - t0)
     us = best / (n * cfg.n_steps) * 1e6
-    line = (f"ptauv {ptauv.__version__} ({ptauv.__file__}): Case 1 batch {n} x {args.horizon:g} s, "
-            f"metrics only, {args.precision}{', shared leaves' if args.share else ''}: "
-            f"{us:.3f} us per run-step (first call {first:.2f} s)")
+    what = "logged" if args.logged else "metrics only" + (", shared leaves" if args.share else "")
+    line = (f"ptauv {ptauv.__version__} ({ptauv.__file__}): Case 1 batch {n} x "
+            f"{args.horizon:g} s, {what}, {args.precision}: {us:.3f} us per run-step "
+            f"(first call {first:.2f} s)")
     if args.c:
         from bench_core import c_reference
 

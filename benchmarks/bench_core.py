@@ -2,8 +2,9 @@
 
 Prints compile time (cold, and with the persistent compilation cache warm, each in a fresh
 process), single-run throughput of the PD baseline loop and of the Case 1 loop, the Case 1
-loop's kernels per RK4 step, and batched throughput for several batch sizes. For a per-core
-figure run it under ``taskset -c 0``.
+loop's kernels per RK4 step, and batched throughput for several batch sizes (the Case 1
+batches each in a fresh process, ``bench_batch.py``). For a per-core figure run it under
+``taskset -c 0``.
 Run: ``python benchmarks/bench_core.py [--batches 1,64,1024,8192] [--batch-horizon 2.0]``.
 """
 
@@ -172,25 +173,21 @@ def main() -> None:
         else:
             print(f"C reference (../shared/bench/limit.c, -O2 -march=native, best of 3): "
                   f"{c_us:.2f} us/step -> ptauv / C = {us / c_us:.2f}x")
-        from ptauv.sim.online import metric_inputs
-
-        for n in (128, 1024):
-            batch = dataclasses.replace(stack([scn1] * n), eta0=np.asarray(
-                stack([scn1] * n).eta0) + rng.uniform(-0.2, 0.2, (n, 5)))
-            mi = metric_inputs([scn1] * n, (0.01, 0.01, 0.01, 0.005, 0.005))
-            for label, kw in (("logged", {}), ("metrics only", {"metrics": mi, "logs": False}),
-                              ("metrics only, shared leaves",
-                               {"metrics": mi, "logs": False, "share": True})):
+        here = os.path.dirname(os.path.abspath(__file__))
+        for n in (128, 1024):  # each in its own process (bench_batch.py): in one process a
+            # program's figure moved by ±10 % with what had run before it (RESULTS.md)
+            for label, flags in (("logged", ["--logged"]), ("metrics only", []),
+                                 ("metrics only, shared leaves", ["--share"])):
                 for prec in args.precisions.split(","):  # float64 and float32 side by side
-                    cfg_p = dataclasses.replace(cfg_b, precision=prec)
-                    f = lambda b=batch, kw=kw, c=cfg_p: jax.block_until_ready(
-                        ptauv.run_batch(b, c, **kw))
-                    f()
-                    el = _timeit(f, repeat=2)
-                    rate = n * cfg_p.n_steps / el
+                    r = subprocess.run([sys.executable, os.path.join(here, "bench_batch.py"),
+                                        "--n", str(n), "--horizon", str(args.batch_horizon),
+                                        "--precision", prec, "--repeat", "2", *flags],
+                                       capture_output=True, text=True, check=True)
+                    us = float(r.stdout.split(" us per run-step")[0].rsplit(" ", 1)[-1])
+                    rate = 1e6 / us
                     ratio = "" if c_us is None else f" = {rate * c_us * 1e-6:.2f}x the C's steps/s"
                     print(f"Case 1 closed loop, batch {n:5d} ({label}, {prec}): {rate:,.0f} "
-                          f"run-steps/s ({1e6 / rate:.2f} us per run-step){ratio}")
+                          f"run-steps/s ({us:.2f} us per run-step){ratio}")
 
 
 if __name__ == "__main__":
