@@ -4,12 +4,23 @@
 ``PT_T(x; p, c) = π/(2pT) [sig^{1−p}(x) + c sig^{1+p}(x)]``. Fractional powers are computed once
 as |x|^p and reused (sig^{1−p} = x/|x|^p, sig^{1+p} = x|x|^p), with the double-``where`` form so
 values and gradients stay finite at x = 0.
+
+In a batch the powers are computed behind a conditional (:func:`fusion_boundaries`, set by the
+simulator while it traces a batch's closed loop): XLA's CPU fusion otherwise copies the
+``exp``/``log`` into every kernel that reads the power, and a Case 1 sweep batch ran 25–30 %
+slower (``benchmarks/RESULTS.md``). Single runs compute them inline (their program is
+unchanged).
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
+from collections.abc import Iterator
+from typing import Any
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
@@ -27,10 +38,41 @@ def _check_T(T: float, name: str = "T") -> None:
         raise ParameterError(name, T, "T > 0 s (finite)", "a predefined time")
 
 
+_BOUNDARY: contextvars.ContextVar[Any] = contextvars.ContextVar("ptauv_pt_boundary",
+                                                                default=None)
+
+
+@contextlib.contextmanager
+def fusion_boundaries(predicate: Any) -> Iterator[None]:
+    """While tracing inside this context, every fractional power is computed behind
+    ``lax.cond(predicate, …)``: ``predicate`` must be an always-true boolean that is the same
+    for every run of a batch (the simulator passes ``t == t`` of the stage's time, false only
+    for a NaN time, when the power is NaN), so that under ``vmap`` the conditional stays a
+    conditional — a boundary XLA's fusion does not cross — instead of becoming a select.
+    ``None``: inline (the default)."""
+    token = _BOUNDARY.set(predicate)
+    try:
+        yield
+    finally:
+        _BOUNDARY.reset(token)
+
+
+def _pow_inline(safe: Array, p: Array | float) -> Array:
+    return jnp.exp(p * jnp.log(safe))
+
+
+def _pow_nan(safe: Array, p: Array | float) -> Array:
+    return jnp.full_like(safe * p, jnp.nan)
+
+
 def _pow(safe: Array, p: Array | float) -> Array:
     """safe**p for safe > 0 as exp(p·log(safe)): about twice as fast as XLA's generic pow when
-    the exponent is a traced value (measured on x86-64, see benchmarks/RESULTS.md)."""
-    return jnp.exp(p * jnp.log(safe))
+    the exponent is a traced value (measured on x86-64, see benchmarks/RESULTS.md); behind a
+    conditional inside :func:`fusion_boundaries`."""
+    pred = _BOUNDARY.get()
+    if pred is None:
+        return _pow_inline(safe, p)
+    return jax.lax.cond(pred, _pow_inline, _pow_nan, safe, jnp.asarray(p, safe.dtype))
 
 
 def abs_pow(x: Array, p: Array | float) -> Array:

@@ -22,6 +22,7 @@ import numpy as np
 from jax import Array
 from jax.flatten_util import ravel_pytree
 
+from ..control import pt
 from ..control.discrete import DiscreteState
 from ..integrate import rk4_step
 from ..model import trig
@@ -104,16 +105,19 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         vg = jax.vmap(g, in_axes=(list(axes), *rest_axes), axis_size=size)
         return lambda s_, *rest: vg(jax.tree_util.tree_leaves(s_), *rest)
 
-    def trig_mode(fn: Any) -> Any:
-        """``fn`` traced with a batch's vectorisable float64 sin/cos (``ptauv.model.trig``)."""
+    def trig_mode(fn: Any, time_arg: int | None = None) -> Any:
+        """``fn`` traced, in a batch, with vectorisable float64 sin/cos (``ptauv.model.trig``)
+        and its fractional powers behind conditionals on its time argument (``ptauv.control.pt
+        .fusion_boundaries``: the time is the same for every run); a single run: as written."""
         @wraps(fn)  # (its name stays fn's: a single run's program is the one of before)
         def traced_in_mode(*a: Any, **kw: Any) -> Any:
-            with trig.float64_polynomials(batched):
+            pred = a[time_arg] == a[time_arg] if batched and time_arg is not None else None
+            with trig.float64_polynomials(batched), pt.fusion_boundaries(pred):
                 return fn(*a, **kw)
         return traced_in_mode
 
     @jax.jit  # traced and lowered once however often it is called; XLA inlines it
-    @trig_mode
+    @partial(trig_mode, time_arg=1)
     def rhs(s_: Scenario, t: Array, x: Array, **kw: Any) -> tuple[Array, dict[str, Array]]:
         dX, o = closed_loop(s_, t, unravel(x), **kw)
         return ravel_pytree(dX)[0], o
@@ -136,7 +140,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         return s_.sensors.sample(held, true_measurement(s_, unravel(x), vc), k, dt,
                                  type(s_.vehicle).measurement_names())
 
-    @trig_mode
+    @partial(trig_mode, time_arg=1)
     def control_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any,
                     first: bool = False) -> tuple[Array, Any]:
         """Sampled control at step k: the discrete controller's step() on what it measures;
