@@ -198,10 +198,12 @@ def test_float64_sin_cos_polynomial_error_against_numpy():
 def test_batches_use_the_float64_polynomials_and_single_runs_xlas_sin_cos():
     """Which sin/cos each float64 program holds (decided at trace time, ``trig``'s context):
     a batch's closed loop has no XLA ``sine``/``cosine`` left (all polynomials), a single run's
-    keeps them (the program of before the polynomials); the context is off again afterwards.
-    Both reproduce the other to rounding."""
+    keeps them (the program of before the polynomials); a batch's powers are behind
+    conditionals, a single run's inline; the contexts are off again afterwards. Both reproduce
+    the other to rounding."""
     import jax.numpy as jnp
 
+    from ptauv.control import pt
     from ptauv.model import trig
 
     scn = ptauv.Scenario()
@@ -213,7 +215,11 @@ def test_batches_use_the_float64_polynomials_and_single_runs_xlas_sin_cos():
     for op in ("stablehlo.sine", "stablehlo.cosine"):
         assert op not in text_b and op in text_1
     assert "stablehlo.round_nearest_even" in text_b
-    assert not trig._POLY64.get()
+    # the fractional powers (six exp(p·log) in the traced closed loop) each behind a
+    # conditional in the batch (pt.fusion_boundaries), inline in the single run
+    assert text_b.count("stablehlo.log ") == text_1.count("stablehlo.log ") == 6
+    assert text_b.count("stablehlo.case") == text_1.count("stablehlo.case") + 6
+    assert not trig._POLY64.get() and pt._BOUNDARY.get() is None
     with trig.float64_polynomials():
         assert trig._POLY64.get()
         poly = jax.jit(trig.sincos)(jnp.asarray(0.3))
