@@ -10,6 +10,8 @@ from jax import Array
 FAIL_NONE, FAIL_NONFINITE, FAIL_PITCH = 0, 1, 2
 FAIL_LABELS = {FAIL_NONE: "ok", FAIL_NONFINITE: "non-finite state", FAIL_PITCH: "pitch limit"}
 """A run's status codes and their labels (the Dataset's ``status``)."""
+STATUS_WORDS = {**FAIL_LABELS, FAIL_NONFINITE: "non-finite"}
+"""The same, as the sweep's summary.md and report.html tables write them."""
 
 
 class LoopState(NamedTuple):

@@ -12,6 +12,7 @@ import pandas as pd
 from ..frames import dofs_in_table
 from ..outputs import md_table
 from ..plots.sweep import dependence, ratio_histogram, saturation
+from ..sim.state import STATUS_WORDS
 
 
 def cell_label(row: pd.Series, grid_cols: list[str]) -> str:
@@ -140,7 +141,7 @@ def worst_rows(table: pd.DataFrame, rerun: str | None, n: int = 10
     rows = []
     for _, row in worst.iterrows():
         ratio = "never" if not np.isfinite(row["ratio_overall"]) else f"{row['ratio_overall']:.3f}"
-        status = {0: "ok", 1: "non-finite", 2: "pitch limit"}.get(int(row["status"]), "?")
+        status = STATUS_WORDS.get(int(row["status"]), "?")
         rows.append([row["run_id"], status, ratio, f"{row['init_pos_error']:.3f} m / "
                      f"{row['init_att_error']:.3f} rad", f"{row['fault_k_max']:.3f}",
                      f"{row['fault_tau_a_max']:.2f}", f"{row['dist_amp_max']:.2f}"]

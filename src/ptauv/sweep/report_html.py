@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 
 from ..html_report import Page, scatter
+from ..sim.state import STATUS_WORDS
 
 _RUN_COLUMNS = (("run_id", "run id"), ("status", "status"), ("ratio_overall",
                 "settling / bound"), ("settling_overall_s", "settling [s]"),
@@ -58,9 +59,8 @@ def write_html(sweep: Any, table: pd.DataFrame, out: Path, intro: list[str],
     page.heading("Every run")
     cols = [(c, h) for c, h in _RUN_COLUMNS if c in table.columns] + [(g, g) for g in grid_cols]
     rows, values = [], []
-    status = {0: "ok", 1: "non-finite", 2: "pitch limit"}
     for _, r in table.iterrows():
-        rows.append([status.get(int(r[c]), "?") if c == "status" else
+        rows.append([STATUS_WORDS.get(int(r[c]), "?") if c == "status" else
                      str(r[c]) if c == "run_id" or c in grid_cols else _num(r[c])
                      for c, _ in cols])
         # a run that never settled sorts as the worst (∞), as summary.md ranks it
