@@ -32,6 +32,8 @@ def main() -> None:
     ap.add_argument("--logged", action="store_true",
                     help="keep the trajectories (every log instant) instead of metrics only")
     ap.add_argument("--c", action="store_true", help="also time the C reference loop")
+    ap.add_argument("--block", type=int, default=None,
+                    help="runs per block (run_batch's block; default the library's, 0: none)")
     args = ap.parse_args()
 
     import jax
@@ -53,7 +55,7 @@ def main() -> None:
 
     def call() -> None:
         kw = {} if args.logged else {"metrics": mi, "logs": False, "share": args.share}
-        jax.block_until_ready(ptauv.run_batch(batch, cfg, **kw))
+        jax.block_until_ready(ptauv.run_batch(batch, cfg, block=args.block, **kw))
 
     t0 = time.perf_counter()
     call()
@@ -65,6 +67,7 @@ def main() -> None:
         best = min(best, time.perf_counter() - t0)
     us = best / (n * cfg.n_steps) * 1e6
     what = "logged" if args.logged else "metrics only" + (", shared leaves" if args.share else "")
+    what += "" if args.block is None else f", block {args.block}"
     line = (f"ptauv {ptauv.__version__} ({ptauv.__file__}): Case 1 batch {n} x "
             f"{args.horizon:g} s, {what}, {args.precision}: {us:.3f} us per run-step "
             f"(first call {first:.2f} s)")

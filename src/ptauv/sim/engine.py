@@ -27,7 +27,7 @@ from ..control.discrete import DiscreteState
 from ..integrate import rk4_step
 from ..model import trig
 from ..pytrees import ensure_registered
-from . import online, precision
+from . import blocking, online, precision
 from .config import FLOAT32_MAX_STEPS, SimConfig
 from .dynamics import closed_loop, initial_state, measured, true_measurement
 from .sampled import discrete_controller
@@ -352,7 +352,7 @@ def run(scn: Scenario, cfg: SimConfig | None = None, metrics: online.MetricInput
 def run_batch(batch: Scenario, cfg: SimConfig | None = None,
               metrics: online.MetricInputs | None = None, logs: bool = True,
               share: bool = False, axes: tuple[int | None, ...] | None = None,
-              remat: bool = False) -> SimResult:
+              remat: bool = False, block: int | None = None) -> SimResult:
     """Simulate a batch: ``batch`` is a :class:`Scenario` whose leaves carry a leading run axis
     (see :func:`ptauv.blocks.stack`). ``metrics`` (leaves with the same leading run axis) and
     ``logs`` as in :func:`run`; a batch with ``logs=False`` keeps only a few 5-vectors per run
@@ -367,7 +367,11 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
     to about 1e-9 m in η after 30 s instead of 1e-14 (the scalar and the batched forms of the
     same expressions round differently, and the sliding-mode loop amplifies that; see
     ``docs/decisions.md``). ``axes`` sets the pattern directly (one compiled program each);
-    ``remat`` as in :func:`run`."""
+    ``remat`` as in :func:`run`.
+
+    A batch of more than ``block`` runs (default :func:`ptauv.sim.blocking.block_runs`) runs as
+    blocks of that many through one program, in the core's caches (:mod:`ptauv.sim.blocking`);
+    ``block=0``: as one program. Under a caller's transform the batch is never split."""
     cfg = cfg or SimConfig()
     traced = _traced(batch, metrics)
     precision.check_untraced(traced, cfg)
@@ -377,9 +381,14 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
         axes = batch_axes(batch) if share else (0,) * len(leaves)
     if len(axes) != len(leaves):
         raise ValueError(f"axes has {len(axes)} entries for {len(leaves)} scenario leaves")
+    size = int(np.shape(leaves[0])[0])
+    per_block = blocking.block_runs(cfg) if block is None else int(block)
+    if not traced and 0 < per_block < size:  # the whole batch's axes: one program
+        return blocking.run_in_blocks(
+            lambda b, m: run_batch(b, cfg, m, logs, axes=axes, remat=remat, block=0),
+            batch, metrics, size, per_block)
     packed = jax.tree_util.tree_unflatten(tdef, [np.asarray(x)[0] if ax is None else x
                                                  for x, ax in zip(leaves, axes)])
-    size = int(np.shape(leaves[0])[0])
     big = cfg if logs or traced else compiled_config(cfg)  # logs: exact
     with precision.loop_precision(cfg):
         if big is cfg:

@@ -1,0 +1,67 @@
+"""Large batches run as cache-sized blocks of one compiled program (issue 23).
+
+A batch of ``n`` runs steps every run together: each of the ~190 kernels of an RK4 step reads
+and writes arrays of ``n`` values. Past ~128 float64 runs those arrays leave the core's L2
+cache and every kernel waits on memory; below a few dozen runs the fixed cost of calling each
+kernel is shared by too few runs. Measured on the project's 2-core AMD EPYC (one core, Case 1
+metrics-only batches of 2 s, ``benchmarks/bench_batch.py``; ``benchmarks/RESULTS.md``): 16 runs
+2.3–2.7 µs per run-step, 32 runs 1.8, 64 runs 1.4–1.5, 128 runs 1.4–1.9, 512 runs 1.9–2.0,
+1,024 runs 1.8–2.0; a 1,024-run batch in blocks of 64 / 96 / 128 / 192 / 256: 1.54 / 1.45 /
+1.41 / 1.58 / 1.61 against 1.95 unsplit (float32 in blocks of 128 / 256 / 512: 1.05 / 1.01 /
+1.01 against 1.22).
+
+So :func:`ptauv.sim.engine.run_batch` runs a batch larger than :func:`block_runs` as
+consecutive blocks of exactly that many runs (the last one padded by repeating the batch's last
+run, whose results are dropped), all through one compiled program, and joins the results on the
+host. Every batch larger than a block therefore shares one program per structure, whatever its
+size (a sweep's chunk size no longer changes what is compiled), and a run's results are the
+same in every batch larger than a block, wherever it sits in it (tested). Batches of at most a
+block compile for their own size as before. The runs of a batch are independent, so blocking
+changes no run's arithmetic; XLA vectorises some small reductions (the position/attitude norms
+of the online metrics) differently for different batch sizes, which moves those metrics by at
+most an ulp against an unblocked batch of another size (measured).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+BLOCK_RUNS = 128
+"""Runs per block of a float64 batch (the measured optimum above; a float32 block holds twice
+as many, the same bytes). Machine-dependent: ``run_batch(..., block=N)`` overrides it."""
+
+
+def block_runs(cfg: Any) -> int:
+    """Runs per block for ``cfg``'s precision: :data:`BLOCK_RUNS` for float64, twice that for
+    float32 (half the bytes per value)."""
+    return BLOCK_RUNS * (2 if getattr(cfg, "precision", "float64") == "float32" else 1)
+
+
+def _take(tree: Any, sel: np.ndarray) -> Any:
+    """The runs ``sel`` of a tree whose every leaf has a leading run axis."""
+    return jax.tree_util.tree_map(lambda a: np.asarray(a)[sel], tree)
+
+
+def run_in_blocks(fn: Callable[[Any, Any], Any], batch: Any, metrics: Any, size: int,
+                  block: int) -> Any:
+    """``fn(sub_batch, sub_metrics)`` on consecutive blocks of ``block`` runs of ``batch`` and
+    ``metrics`` (leaves with a leading axis of ``size`` runs; ``metrics`` may be None), the last
+    block padded with copies of the last run; returns the results joined along the run axis
+    and cut to ``size`` runs, as JAX arrays. Every block is dispatched before any result is
+    read, so the blocks run back to back."""
+    if block <= 0 or size <= 0:
+        raise ValueError(f"block ({block}) and size ({size}) must be positive")
+    n_blocks = -(-size // block)
+    index = np.minimum(np.arange(n_blocks * block), size - 1)
+    parts = [fn(_take(batch, sel), _take(metrics, sel))
+             for sel in np.split(index, n_blocks)]
+
+    def join(*xs: Any) -> Any:
+        return jnp.asarray(np.concatenate([np.asarray(x) for x in xs], axis=0)[:size])
+
+    return jax.tree_util.tree_map(join, *parts)

@@ -1,0 +1,120 @@
+"""Large batches in blocks of one compiled program (ptauv.sim.blocking, issue 23)."""
+
+import dataclasses
+
+import jax
+import numpy as np
+import pytest
+
+from ptauv import Scenario, SimConfig
+from ptauv.blocks import stack
+from ptauv.sim import blocking, engine, precision
+from ptauv.sim.engine import run_batch
+from ptauv.sim.online import metric_inputs
+
+TOL = (0.01, 0.01, 0.01, 0.005, 0.005)
+
+
+def _batch(n: int):
+    """n Case 1 runs around IC1 (seed 0); run 2 starts at 69° pitch and stops at the limit."""
+    scn = Scenario()
+    rng = np.random.default_rng(0)
+    eta0 = np.asarray(stack([scn] * n).eta0) + rng.uniform(-0.2, 0.2, (n, 5))
+    eta0[2, 3] = 1.2
+    batch = dataclasses.replace(stack([scn] * n), eta0=eta0)
+    return batch, metric_inputs([scn] * n, TOL)
+
+
+def _runs(tree, sel):
+    return jax.tree_util.tree_map(lambda a: np.asarray(a)[sel], tree)
+
+
+def _leaves(res):
+    return [np.asarray(x) for x in jax.tree_util.tree_leaves(res)]
+
+
+CFG = SimConfig(t_final=0.6, log_interval=0.05, pitch_limit_deg=60.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("logs", [False, True])
+def test_a_blocked_batch_is_its_blocks_run_alone(logs):
+    """11 runs in blocks of 4 (the last padded): every run's result is, bit for bit, the one it
+    has in a batch of its own block's runs (the same compiled program), and (metrics only)
+    equal to the unsplit batch's up to the rounding of the metrics' small reductions."""
+    batch, mi = _batch(11)
+    blocked = run_batch(batch, CFG, mi, logs=logs, block=4)
+    assert list(np.asarray(blocked.fail_code)) == [0, 0, 2] + [0] * 8  # a pitch failure too
+    for a in _leaves(blocked):
+        assert a.shape[0] == 11
+    for start in (0, 4):  # the full blocks
+        sel = np.arange(start, start + 4)
+        alone = run_batch(_runs(batch, sel), CFG, _runs(mi, sel), logs=logs, block=4)
+        for a, b in zip(_leaves(blocked), _leaves(alone), strict=True):
+            np.testing.assert_array_equal(a[sel], b)
+    flipped = np.arange(7, 3, -1)  # and a run's result does not depend on its place in a block
+    alone = run_batch(_runs(batch, flipped), CFG, _runs(mi, flipped), logs=logs, block=4)
+    for a, b in zip(_leaves(blocked), _leaves(alone), strict=True):
+        np.testing.assert_array_equal(a[flipped], b)
+    last = np.array([8, 9, 10, 10])  # the padded block: its first three runs are the batch's
+    alone = run_batch(_runs(batch, last), CFG, _runs(mi, last), logs=logs, block=4)
+    for a, b in zip(_leaves(blocked), _leaves(alone), strict=True):
+        np.testing.assert_array_equal(a[8:], b[:3])
+    if logs:
+        return
+    whole = run_batch(batch, CFG, mi, logs=logs, block=0)
+    for a, b in zip(_leaves(blocked), _leaves(whole), strict=True):
+        if np.issubdtype(a.dtype, np.floating):
+            np.testing.assert_allclose(a, b, rtol=1e-14, atol=1e-15)
+        else:
+            np.testing.assert_array_equal(a, b)
+
+
+def test_blocks_share_one_program_and_the_default_block():
+    """Batches of 9 and 13 runs in blocks of 4 compile one program; the default block depends
+    on the precision; a float32 batch prepared twice is the same (each block re-prepares it);
+    a bad block is refused; the split itself."""
+    batch, mi = _batch(13)
+    cfg = SimConfig(t_final=0.4, log_interval=0.04)  # a program no other test compiles
+    before = engine._run_batch._cache_size()
+    run_batch(_runs(batch, np.arange(9)), cfg, _runs(mi, np.arange(9)), logs=False, block=4)
+    run_batch(batch, cfg, mi, logs=False, block=4)
+    assert engine._run_batch._cache_size() - before == 1
+    assert blocking.block_runs(SimConfig()) == blocking.BLOCK_RUNS
+    f32 = SimConfig(precision="float32")
+    assert blocking.block_runs(f32) == 2 * blocking.BLOCK_RUNS
+    once = precision.prepare(batch, f32)
+    for a, b in zip(_leaves(once), _leaves(precision.prepare(once, f32)), strict=True):
+        assert a.dtype == b.dtype
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="block"):
+        blocking.run_in_blocks(lambda b, m: b, batch, mi, 13, 0)
+
+    calls = []
+
+    def fake(b, m):  # the split itself: consecutive blocks, the last padded with the last run
+        calls.append(np.asarray(b.eta0)[:, 0])
+        return {"x": np.asarray(b.eta0)[:, 0]}
+
+    out = blocking.run_in_blocks(fake, batch, mi, 13, 5)
+    assert [len(c) for c in calls] == [5, 5, 5]
+    np.testing.assert_array_equal(calls[2][3:], [calls[2][2]] * 2)
+    np.testing.assert_array_equal(np.asarray(out["x"]), np.asarray(batch.eta0)[:, 0])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["shared leaves", "float32"])
+def test_shared_leaves_and_float32_in_blocks(kind):
+    """share=True takes the whole batch's pattern of shared leaves for every block (one
+    program), and a float32 batch splits as a float64 one: each equals its unsplit batch."""
+    batch, mi = _batch(7)
+    cfg = CFG if kind == "shared leaves" else dataclasses.replace(CFG, precision="float32")
+    kw = {"share": kind == "shared leaves"}
+    blocked = run_batch(batch, cfg, mi, logs=False, block=3, **kw)
+    whole = run_batch(batch, cfg, mi, logs=False, block=0, **kw)
+    for a, b in zip(_leaves(blocked), _leaves(whole), strict=True):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.dtype != np.float32
+        if np.issubdtype(a.dtype, np.floating):
+            np.testing.assert_allclose(a, b, rtol=1e-14 if kw["share"] else 1e-6, atol=1e-15)
+        else:
+            np.testing.assert_array_equal(a, b)
