@@ -197,28 +197,36 @@ def test_float64_sin_cos_polynomial_error_against_numpy():
 
 def test_batches_use_the_float64_polynomials_and_single_runs_xlas_sin_cos():
     """Which sin/cos each float64 program holds (decided at trace time, ``trig``'s context):
-    a batch's closed loop has no XLA ``sine``/``cosine`` left (all polynomials), a single run's
-    keeps them (the program of before the polynomials); a batch's powers are behind
-    conditionals, a single run's inline; the contexts are off again afterwards. Both reproduce
-    the other to rounding."""
+    a batch's closed loop in the fast form (more than ``blocking.SMALL_RUN_STEPS`` run-steps)
+    has no XLA ``sine``/``cosine`` left (all polynomials), a single run's keeps them (the
+    program of before the polynomials); a fast batch's powers are behind conditionals, a single
+    run's inline; a small batch is traced in the single run's form; the contexts are off again
+    afterwards. Both reproduce the other to rounding."""
     import jax.numpy as jnp
 
     from ptauv.control import pt
     from ptauv.model import trig
+    from ptauv.sim import blocking
 
     scn = ptauv.Scenario()
     cfg = dataclasses.replace(F32, precision="float64")
+    long = dataclasses.replace(cfg, t_final=float(round(blocking.SMALL_RUN_STEPS * cfg.dt)))
+    assert not blocking.fast_form(2, cfg.n_steps) and blocking.fast_form(2, long.n_steps)
     batch = stack([scn, scn])
     axes = (0,) * len(jax.tree_util.tree_leaves(batch))
-    text_b = engine._run_batch.lower(batch, cfg, None, True, axes, 2, False).as_text()
+    text_b = engine._run_batch.lower(batch, long, None, True, axes, 2, False).as_text()
+    text_s = engine._run_batch.lower(batch, cfg, None, True, axes, 2, False).as_text()
     text_1 = engine.run_compiled.lower(scn, cfg).as_text()
     for op in ("stablehlo.sine", "stablehlo.cosine"):
-        assert op not in text_b and op in text_1
+        assert op not in text_b and op in text_1 and op in text_s
     assert "stablehlo.round_nearest_even" in text_b
     # the fractional powers (six exp(p·log) in the traced closed loop) each behind a
-    # conditional in the batch (pt.fusion_boundaries), inline in the single run
+    # conditional in the fast batch (pt.fusion_boundaries), inline in the single run and in
+    # the small batch, which has the single run's loop over the RK4 stages (fewer closed loops)
     assert text_b.count("stablehlo.log ") == text_1.count("stablehlo.log ") == 6
     assert text_b.count("stablehlo.case") == text_1.count("stablehlo.case") + 6
+    assert text_s.count("stablehlo.case") == text_1.count("stablehlo.case")
+    assert text_s.count("stablehlo.log ") == 6 and len(text_s) < 0.8 * len(text_b)
     assert not trig._POLY64.get() and pt._BOUNDARY.get() is None
     with trig.float64_polynomials():
         assert trig._POLY64.get()

@@ -1,6 +1,7 @@
 """sin and cos for the closed loop: range reduction plus polynomial written in JAX operations,
-which XLA vectorises: always in float32 (:mod:`ptauv.sim.precision`), in float64 for batches
-(:func:`float64_polynomials`); single float64 runs keep XLA's ``sin``/``cos``.
+which XLA vectorises: always in float32 (:mod:`ptauv.sim.precision`), in float64 for batches in
+their fast form (:func:`float64_polynomials`, :func:`ptauv.sim.blocking.fast_form`); single
+float64 runs and small batches keep XLA's ``sin``/``cos``.
 
 XLA's CPU backend evaluates ``sin``/``cos`` element by element in both precisions (float64 sin
 and cos together about 38 ns per element on the 2-core x86-64 VM, float32 about 21 ns; measured
@@ -99,10 +100,11 @@ def float64_polynomials(on: bool = True) -> Iterator[None]:
     """While tracing inside this context, float64 :func:`sincos` / :func:`sin` / :func:`cos`
     are this module's polynomials instead of XLA's ``sin``/``cos`` (float32 always uses the
     polynomials). The simulator turns it on for batches (:func:`ptauv.sim.engine.simulate_pure`
-    with ``axes``), where the polynomials vectorise across runs and a Case 1 sweep batch runs
-    9–12 % faster, and leaves single runs on XLA's (there the scalar polynomial gains nothing and
-    costs ~25 % more compile time; measured in ``benchmarks/RESULTS.md``). The choice is made
-    at trace time: it is part of the compiled program."""
+    with ``axes``, in their fast form: :func:`ptauv.sim.blocking.fast_form`), where the
+    polynomials vectorise across runs and a Case 1 sweep batch runs 9–12 % faster, and leaves
+    single runs on XLA's (there the scalar polynomial gains nothing and costs ~25 % more compile
+    time; measured in ``benchmarks/RESULTS.md``). The choice is made at trace time: it is part
+    of the compiled program."""
     token = _POLY64.set(bool(on))
     try:
         yield

@@ -36,6 +36,25 @@ BLOCK_RUNS = 128
 as many, the same bytes). Machine-dependent: ``run_batch(..., block=N)`` overrides it."""
 
 
+SMALL_RUN_STEPS = 2 ** 18
+"""A batch program of at most this many run-steps (runs × compiled steps) is compiled in the
+single run's form (see :func:`fast_form`)."""
+
+
+def fast_form(size: int | None, n_steps: int) -> bool:
+    """Whether a batch program of ``size`` runs and ``n_steps`` compiled steps is traced in the
+    batch's fast form (the RK4 stages written out, vectorisable float64 sin/cos, the fractional
+    powers behind conditionals: ``sim.engine.simulate_pure``) rather than in the single run's
+    form (the stages as a loop over one copy of the closed loop, XLA's sin/cos, the powers
+    inline). The fast form runs a Case 1 batch of 8–128 runs about twice as fast per run-step
+    but compiles in about twice the time (Case 1 4.1–5.9 s against 2.0–2.9 s, the BlueROV2
+    Heavy with its thrusters 15–18 s against 7.3 s, where the single run's form also runs
+    faster; ``benchmarks/RESULTS.md``): below :data:`SMALL_RUN_STEPS` run-steps (8 runs × 32 s
+    of Case 1 at 1 ms) the run costs at most ~0.5 s more on the project's machine, while the
+    compile saves 2–10 s on every cold cache. ``size=None`` (unknown): the fast form."""
+    return size is None or size * n_steps > SMALL_RUN_STEPS
+
+
 def block_runs(cfg: Any) -> int:
     """Runs per block for ``cfg``'s precision: :data:`BLOCK_RUNS` for float64, twice that for
     float32 (half the bytes per value)."""

@@ -88,6 +88,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     pitch_lim = math.radians(cfg.pitch_limit_deg)
     leaves, tdef = jax.tree_util.tree_flatten(scn)
     batched = axes is not None
+    fast = batched and blocking.fast_form(size, n_steps)  # else the single run's form
     one = (jax.tree_util.tree_unflatten(tdef, [x if ax is None else x[0]
                                                for x, ax in zip(leaves, axes)])
            if batched else scn)
@@ -106,13 +107,13 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         return lambda s_, *rest: vg(jax.tree_util.tree_leaves(s_), *rest)
 
     def trig_mode(fn: Any, time_arg: int | None = None) -> Any:
-        """``fn`` traced, in a batch, with vectorisable float64 sin/cos (``ptauv.model.trig``)
-        and its fractional powers behind conditionals on its time argument (``ptauv.control.pt
-        .fusion_boundaries``: the time is the same for every run); a single run: as written."""
+        """``fn`` traced, in a batch's fast form (``blocking.fast_form``), with vectorisable
+        float64 sin/cos (``ptauv.model.trig``) and its fractional powers behind conditionals on
+        its time argument (``pt.fusion_boundaries``; the same time for every run); else as is."""
         @wraps(fn)  # (its name stays fn's: a single run's program is the one of before)
         def traced_in_mode(*a: Any, **kw: Any) -> Any:
-            pred = a[time_arg] == a[time_arg] if batched and time_arg is not None else None
-            with trig.float64_polynomials(batched), pt.fusion_boundaries(pred):
+            pred = a[time_arg] == a[time_arg] if fast and time_arg is not None else None
+            with trig.float64_polynomials(fast), pt.fusion_boundaries(pred):
                 return fn(*a, **kw)
         return traced_in_mode
 
@@ -125,9 +126,9 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     def advance_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any) -> Array:
         held = hold[0] if sampled else None  # sampled: only the plant moves
         f = lambda t_, x_: rhs(s_, t_, x_, vc=vc, meas=meas, held=held)
-        # one run: the stages as a loop over one copy of the closed loop (compiles in ~60 %
-        # of the time, runs faster); a batch: written out (faster under vmap, measured)
-        return rk4_step(f, k * dt, x, dt, with_aux=False, loop=not batched)[0]
+        # one run, a small batch: the stages as a loop over one copy of the closed loop
+        # (compiles in ~60 % of the time); a batch: written out (faster under vmap, measured)
+        return rk4_step(f, k * dt, x, dt, with_aux=False, loop=not fast)[0]
 
     def logged_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any
                    ) -> dict[str, Array]:
