@@ -89,6 +89,8 @@ def test_blocks_share_one_program_and_the_default_block():
         np.testing.assert_array_equal(a, b)
     with pytest.raises(ValueError, match="block"):
         blocking.run_in_blocks(lambda b, m: b, batch, mi, 13, 0)
+    with pytest.raises(ValueError, match=r"leading axis of 13 runs; one has shape \(12"):
+        blocking.run_in_blocks(lambda b, m: b, batch, _runs(mi, np.arange(12)), 13, 4)
 
     calls = []
 

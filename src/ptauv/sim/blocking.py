@@ -75,6 +75,10 @@ def run_in_blocks(fn: Callable[[Any, Any], Any], batch: Any, metrics: Any, size:
     read, so the blocks run back to back."""
     if block <= 0 or size <= 0:
         raise ValueError(f"block ({block}) and size ({size}) must be positive")
+    for leaf in jax.tree_util.tree_leaves((batch, metrics)):
+        if np.ndim(leaf) == 0 or np.shape(leaf)[0] != size:
+            raise ValueError(f"every leaf of a batch and of its metric inputs needs a leading "
+                             f"axis of {size} runs; one has shape {np.shape(leaf)}")
     n_blocks = -(-size // block)
     index = np.minimum(np.arange(n_blocks * block), size - 1)
     parts = [fn(_take(batch, sel), _take(metrics, sel))
