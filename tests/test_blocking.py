@@ -71,14 +71,15 @@ def test_a_blocked_batch_is_its_blocks_run_alone(logs):
 
 
 def test_blocks_share_one_program_and_the_default_block():
-    """Batches of 9 and 13 runs in blocks of 4 compile one program; the default block depends
+    """Batches of 9 and 13 runs in blocks of at most 5 (2 and 3 blocks of 5) compile one
+    program; the default block depends
     on the precision; a float32 batch prepared twice is the same (each block re-prepares it);
     a bad block is refused; the split itself."""
     batch, mi = _batch(13)
     cfg = SimConfig(t_final=0.4, log_interval=0.04)  # a program no other test compiles
     before = engine._run_batch._cache_size()
-    run_batch(_runs(batch, np.arange(9)), cfg, _runs(mi, np.arange(9)), logs=False, block=4)
-    run_batch(batch, cfg, mi, logs=False, block=4)
+    run_batch(_runs(batch, np.arange(9)), cfg, _runs(mi, np.arange(9)), logs=False, block=5)
+    run_batch(batch, cfg, mi, logs=False, block=5)
     assert engine._run_batch._cache_size() - before == 1
     assert blocking.block_runs(SimConfig()) == blocking.BLOCK_RUNS
     f32 = SimConfig(precision="float32")
@@ -101,6 +102,10 @@ def test_blocks_share_one_program_and_the_default_block():
     out = blocking.run_in_blocks(fake, batch, mi, 13, 5)
     assert [len(c) for c in calls] == [5, 5, 5]
     np.testing.assert_array_equal(calls[2][3:], [calls[2][2]] * 2)
+    calls.clear()  # near-equal blocks: 200 runs in blocks of at most 128 are 2 × 100
+    big = _runs(batch, np.zeros(200, dtype=int))
+    blocking.run_in_blocks(fake, big, None, 200, 128)
+    assert [len(c) for c in calls] == [100, 100]
     np.testing.assert_array_equal(np.asarray(out["x"]), np.asarray(batch.eta0)[:, 0])
 
 
@@ -117,6 +122,35 @@ def test_shared_leaves_and_float32_in_blocks(kind):
     for a, b in zip(_leaves(blocked), _leaves(whole), strict=True):
         assert a.dtype == b.dtype and a.shape == b.shape and a.dtype != np.float32
         if np.issubdtype(a.dtype, np.floating):
-            np.testing.assert_allclose(a, b, rtol=1e-14 if kw["share"] else 1e-6, atol=1e-15)
+            np.testing.assert_allclose(a, b, rtol=1e-14 if kw["share"] else 2.4e-7, atol=1e-15)
         else:
             np.testing.assert_array_equal(a, b)
+
+
+def test_the_whole_batch_chooses_the_form(monkeypatch):
+    """The program's form (``blocking.fast_form``) is decided once, from the whole batch's runs
+    and its compiled horizon, for every block and logged or not; a bad ``block`` is refused."""
+    calls = []
+
+    class Stop(Exception):
+        pass
+
+    def spy(*a, **kw):  # records (runs in the program, form) and compiles nothing
+        calls.append((a[5], kw["fast"]))
+        raise Stop
+
+    monkeypatch.setattr(engine, "_run_batch", spy)
+    batch, mi = _batch(11)
+    cfg = SimConfig(t_final=0.59, log_interval=0.118)  # compiled for 255 × 118 steps
+    n = engine.compiled_config(cfg).n_steps
+    assert 4 * n <= blocking.SMALL_RUN_STEPS < 11 * n
+    for logs in (False, True):
+        for runs, block, fast in ((11, 4, True), (11, 0, True), (4, 4, False), (4, 0, False)):
+            calls.clear()
+            sel = np.arange(runs)
+            with pytest.raises(Stop):
+                run_batch(_runs(batch, sel), cfg, _runs(mi, sel), logs=logs, block=block)
+            assert calls == [(4 if block else runs, fast)], (logs, runs, block)
+    for bad in (-1, True, 2.5):
+        with pytest.raises(ValueError, match="block = "):
+            run_batch(batch, cfg, mi, block=bad)

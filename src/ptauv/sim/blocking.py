@@ -11,15 +11,16 @@ metrics-only batches of 2 s, ``benchmarks/bench_batch.py``; ``benchmarks/RESULTS
 1.01 against 1.22).
 
 So :func:`ptauv.sim.engine.run_batch` runs a batch larger than :func:`block_runs` as
-consecutive blocks of exactly that many runs (the last one padded by repeating the batch's last
-run, whose results are dropped), all through one compiled program, and joins the results on the
-host. Every batch larger than a block therefore shares one program per structure, whatever its
-size (a sweep's chunk size no longer changes what is compiled), and a run's results are the
-same in every batch larger than a block, wherever it sits in it (tested). Batches of at most a
-block compile for their own size as before. The runs of a batch are independent, so blocking
-changes no run's arithmetic; XLA vectorises some small reductions (the position/attitude norms
-of the online metrics) differently for different batch sizes, which moves those metrics by at
-most an ulp against an unblocked batch of another size (measured).
+consecutive, near-equal blocks of at most that many runs (``ceil(n / block_runs)`` blocks; the
+last padded by repeating the batch's last run, whose results are dropped: at most one run per
+block is padding, so a sweep chunk of 200 runs is two blocks of 100, not 2 × 128), all through
+one compiled program, and joins the results on the host. The whole batch chooses the program's
+form (:func:`fast_form`), so a split batch is computed as the unsplit one would be. The runs of
+a batch are independent and a run's result does not depend on its place in a block (tested);
+XLA vectorises some small reductions (the position/attitude norms of the online metrics)
+differently for different batch sizes, which moves those metrics by at most an ulp against a
+batch of another size, as before (measured). Joining holds a blocked batch's results about
+twice (the blocks' and the joined copy, one leaf at a time).
 """
 
 from __future__ import annotations
@@ -51,8 +52,26 @@ def fast_form(size: int | None, n_steps: int) -> bool:
     Heavy with its thrusters 15–18 s against 7.3 s, where the single run's form also runs
     faster; ``benchmarks/RESULTS.md``): below :data:`SMALL_RUN_STEPS` run-steps (8 runs × 32 s
     of Case 1 at 1 ms) the run costs at most ~0.5 s more on the project's machine, while the
-    compile saves 2–10 s on every cold cache. ``size=None`` (unknown): the fast form."""
+    compile saves 2–10 s on every cold cache. ``run_batch`` asks with the whole batch's size and
+its compiled horizon's steps (:func:`ptauv.sim.engine.compiled_config`), logged or not, so a
+sweep chunk takes one form whether or not it keeps trajectories; ``simulate_pure`` called
+directly (the tuner, the falsifier) with its own ``size`` and horizon. ``size=None``
+(unknown): the fast form."""
     return size is None or size * n_steps > SMALL_RUN_STEPS
+
+
+def batch_axes(batch: Any, varying: Any = ()) -> tuple[int | None, ...]:
+    """Per leaf of a stacked batch: 0 where its runs differ, ``None`` where every run holds the
+    same value (compared exactly; NaN counts as differing) and the leaf is not in ``varying``
+    (leaf indices that are always treated as per run, so a chunk whose draws happen to be
+    equal compiles to the same program as the others)."""
+    force = set(varying)
+    out = []
+    for i, leaf in enumerate(jax.tree_util.tree_leaves(batch)):
+        a = np.asarray(leaf)
+        same = a.ndim > 0 and a.shape[0] > 0 and bool(np.all(a == a[:1]))
+        out.append(None if same and i not in force else 0)
+    return tuple(out)
 
 
 def block_runs(cfg: Any) -> int:
@@ -68,11 +87,11 @@ def _take(tree: Any, sel: np.ndarray) -> Any:
 
 def run_in_blocks(fn: Callable[[Any, Any], Any], batch: Any, metrics: Any, size: int,
                   block: int) -> Any:
-    """``fn(sub_batch, sub_metrics)`` on consecutive blocks of ``block`` runs of ``batch`` and
-    ``metrics`` (leaves with a leading axis of ``size`` runs; ``metrics`` may be None), the last
-    block padded with copies of the last run; returns the results joined along the run axis
-    and cut to ``size`` runs, as JAX arrays. Every block is dispatched before any result is
-    read, so the blocks run back to back."""
+    """``fn(sub_batch, sub_metrics)`` on consecutive near-equal blocks of at most ``block`` runs
+    of ``batch`` and ``metrics`` (leaves with a leading axis of ``size`` runs; ``metrics`` may be
+    None), the last block padded with copies of the last run; returns the results joined along
+    the run axis and cut to ``size`` runs, as JAX arrays. Every block is dispatched before any
+    result is read, so the blocks run back to back."""
     if block <= 0 or size <= 0:
         raise ValueError(f"block ({block}) and size ({size}) must be positive")
     for leaf in jax.tree_util.tree_leaves((batch, metrics)):
@@ -80,11 +99,15 @@ def run_in_blocks(fn: Callable[[Any, Any], Any], batch: Any, metrics: Any, size:
             raise ValueError(f"every leaf of a batch and of its metric inputs needs a leading "
                              f"axis of {size} runs; one has shape {np.shape(leaf)}")
     n_blocks = -(-size // block)
-    index = np.minimum(np.arange(n_blocks * block), size - 1)
-    parts = [fn(_take(batch, sel), _take(metrics, sel))
-             for sel in np.split(index, n_blocks)]
-
-    def join(*xs: Any) -> Any:
-        return jnp.asarray(np.concatenate([np.asarray(x) for x in xs], axis=0)[:size])
-
-    return jax.tree_util.tree_map(join, *parts)
+    per = -(-size // n_blocks)  # near-equal blocks: at most one padded run per block
+    index = np.minimum(np.arange(n_blocks * per), size - 1)
+    parts = [fn(_take(batch, sel), _take(metrics, sel)) for sel in np.split(index, n_blocks)]
+    flat = [jax.tree_util.tree_flatten(p) for p in parts]
+    tdef = flat[0][1]
+    columns = [list(c) for c in zip(*(lv for lv, _ in flat))]
+    del parts, flat
+    joined = []
+    for col in columns:  # one leaf at a time, each block's buffers released after it
+        joined.append(jnp.asarray(np.concatenate([np.asarray(x) for x in col])[:size]))
+        col.clear()
+    return jax.tree_util.tree_unflatten(tdef, joined)

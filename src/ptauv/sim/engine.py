@@ -28,6 +28,7 @@ from ..integrate import rk4_step
 from ..model import trig
 from ..pytrees import ensure_registered
 from . import blocking, online, precision
+from .blocking import batch_axes
 from .config import FLOAT32_MAX_STEPS, SimConfig
 from .dynamics import closed_loop, initial_state, measured, true_measurement
 from .sampled import discrete_controller
@@ -37,8 +38,8 @@ from .state import FAIL_NONE, FAIL_NONFINITE, FAIL_PITCH, Carry, SimResult
 
 def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None = None,
                   keep_logs: bool = True, axes: tuple[int | None, ...] | None = None,
-                  size: int | None = None, remat: bool = False, n_live: Any = None
-                  ) -> SimResult:
+                  size: int | None = None, remat: bool = False, n_live: Any = None,
+                  fast: bool | None = None) -> SimResult:
     """Simulate one scenario, or a batch: the pure function behind :func:`run` and
     :func:`run_batch`, for use inside your own ``jax.jit`` / ``jax.grad`` (the tuner and the
     falsifier differentiate through it). ``cfg``, ``keep_logs``, ``axes``, ``size`` and
@@ -72,6 +73,9 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     beyond it (the pad) are left for the caller to cut (:func:`run` does). The runs of one
     structure whose horizons round to the same compiled horizon share one program; the steps
     taken, and so every result, are those of ``cfg`` with ``t_final = n_live·dt``.
+
+    ``fast`` (static): a batch's form, :func:`ptauv.sim.blocking.fast_form` (None: decided
+    from ``size`` and ``cfg``'s steps; ignored for one run).
     """
     ensure_registered()  # (blocks defined before JAX: see ptauv.pytrees)
     if precision.reduced(cfg):
@@ -88,7 +92,9 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     pitch_lim = math.radians(cfg.pitch_limit_deg)
     leaves, tdef = jax.tree_util.tree_flatten(scn)
     batched = axes is not None
-    fast = batched and blocking.fast_form(size, n_steps)  # else the single run's form
+    if fast is None:  # (run_batch decides for the whole batch, logged or not)
+        fast = blocking.fast_form(size, n_steps)
+    fast = batched and fast  # else the single run's form
     one = (jax.tree_util.tree_unflatten(tdef, [x if ax is None else x[0]
                                                for x, ax in zip(leaves, axes)])
            if batched else scn)
@@ -307,21 +313,7 @@ def _cut(logs: Any, n: int, axis: int) -> Any:
 run_compiled = jax.jit(simulate_pure, static_argnums=(1, 3, 6))
 """``jax.jit`` of :func:`simulate_pure` for one run (arguments as it; what :func:`run` calls)."""
 
-_run_batch = jax.jit(simulate_pure, static_argnums=(1, 3, 4, 5, 6))
-
-
-def batch_axes(batch: Scenario, varying: Any = ()) -> tuple[int | None, ...]:
-    """Per leaf of a stacked batch: 0 where its runs differ, ``None`` where every run holds the
-    same value (compared exactly; NaN counts as differing) and the leaf is not in ``varying``
-    (leaf indices that are always treated as per run, so a chunk whose draws happen to be
-    equal compiles to the same program as the others)."""
-    force = set(varying)
-    out = []
-    for i, leaf in enumerate(jax.tree_util.tree_leaves(batch)):
-        a = np.asarray(leaf)
-        same = a.ndim > 0 and a.shape[0] > 0 and bool(np.all(a == a[:1]))
-        out.append(None if same and i not in force else 0)
-    return tuple(out)
+_run_batch = jax.jit(simulate_pure, static_argnums=(1, 3, 4, 5, 6), static_argnames=("fast",))
 
 
 def run(scn: Scenario, cfg: SimConfig | None = None, metrics: online.MetricInputs | None = None,
@@ -363,19 +355,21 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
     horizons that round to it; the steps taken are the run's own), with logs for ``cfg``'s.
 
     ``share=True`` passes the leaves every run holds in common once (:func:`batch_axes`), so
-    the work that depends only on them and on time is done once per batch instead of once per
-    run: about 10 % faster for a Case 1 sweep batch, but the runs then agree with single runs
-    to about 1e-9 m in η after 30 s instead of 1e-14 (the scalar and the batched forms of the
-    same expressions round differently, and the sliding-mode loop amplifies that; see
-    ``docs/decisions.md``). ``axes`` sets the pattern directly (one compiled program each);
-    ``remat`` as in :func:`run`.
+    the work that depends only on them and on time is done once per batch: about 10 % faster
+    for a Case 1 sweep batch, but the runs then agree with single runs to ~1e-9 m in η after
+    30 s instead of 1e-14 (``docs/decisions.md``). ``axes`` sets the pattern directly (one
+    compiled program each); ``remat`` as in :func:`run`.
 
     A batch of more than ``block`` runs (default :func:`ptauv.sim.blocking.block_runs`) runs as
-    blocks of that many through one program, in the core's caches (:mod:`ptauv.sim.blocking`);
-    ``block=0``: as one program. Under a caller's transform the batch is never split."""
+    near-equal blocks of at most that many, in the core's caches (:mod:`ptauv.sim.blocking`);
+    ``block=0``: as one program. Under a caller's transform the batch is never split. Its form
+    (:func:`ptauv.sim.blocking.fast_form`) is the whole batch's, logged or not."""
     cfg = cfg or SimConfig()
     traced = _traced(batch, metrics)
     precision.check_untraced(traced, cfg)
+    if block is not None and (isinstance(block, bool) or not isinstance(block, int | np.integer)
+                              or block < 0):
+        raise ValueError(f"block = {block!r}: a whole number of runs ≥ 0 (0: one program)")
     batch, metrics = precision.prepare(batch, cfg), precision.prepare(metrics, cfg)
     leaves, tdef = jax.tree_util.tree_flatten(batch)
     if axes is None:
@@ -383,18 +377,24 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
     if len(axes) != len(leaves):
         raise ValueError(f"axes has {len(axes)} entries for {len(leaves)} scenario leaves")
     size = int(np.shape(leaves[0])[0])
+    fast = blocking.fast_form(size, compiled_config(cfg).n_steps)
     per_block = blocking.block_runs(cfg) if block is None else int(block)
-    if not traced and 0 < per_block < size:  # the whole batch's axes: one program
-        return blocking.run_in_blocks(
-            lambda b, m: run_batch(b, cfg, m, logs, axes=axes, remat=remat, block=0),
-            batch, metrics, size, per_block)
-    packed = jax.tree_util.tree_unflatten(tdef, [np.asarray(x)[0] if ax is None else x
-                                                 for x, ax in zip(leaves, axes)])
-    big = cfg if logs or traced else compiled_config(cfg)  # logs: exact
-    with precision.loop_precision(cfg):
-        if big is cfg:
-            res = _run_batch(packed, cfg, metrics, bool(logs), tuple(axes), size, bool(remat))
-        else:
-            res = _run_batch(packed, big, metrics, False, tuple(axes), size, bool(remat),
-                             jnp.asarray(cfg.n_steps, dtype=int))
-    return precision.widen(res, cfg)
+
+    def one(b: Scenario, m: Any) -> SimResult:  # one compiled call (the whole batch's axes)
+        lv = jax.tree_util.tree_leaves(b)
+        packed = jax.tree_util.tree_unflatten(tdef, [np.asarray(x)[0] if ax is None else x
+                                                     for x, ax in zip(lv, axes)])
+        n = int(np.shape(lv[0])[0])
+        big = cfg if logs or traced else compiled_config(cfg)  # logs: exact
+        with precision.loop_precision(cfg):
+            if big is cfg:
+                res = _run_batch(packed, cfg, m, bool(logs), tuple(axes), n, bool(remat),
+                                 fast=fast)
+            else:
+                res = _run_batch(packed, big, m, False, tuple(axes), n, bool(remat),
+                                 jnp.asarray(cfg.n_steps, dtype=int), fast=fast)
+        return precision.widen(res, cfg)
+
+    if not traced and 0 < per_block < size:
+        return blocking.run_in_blocks(one, batch, metrics, size, per_block)
+    return one(batch, metrics)
