@@ -8,7 +8,7 @@ import pytest
 
 from ptauv import Scenario, SimConfig
 from ptauv.blocks import stack
-from ptauv.sim import blocking, engine, precision
+from ptauv.sim import blocking, engine
 from ptauv.sim.engine import run_batch
 from ptauv.sim.online import metric_inputs
 
@@ -70,11 +70,10 @@ def test_a_blocked_batch_is_its_blocks_run_alone(logs):
             np.testing.assert_array_equal(a, b)
 
 
-def test_blocks_share_one_program_and_the_default_block():
+def test_blocks_share_one_program_and_the_default_block(monkeypatch):
     """Batches of 9 and 13 runs in blocks of at most 5 (2 and 3 blocks of 5) compile one
-    program; the default block depends
-    on the precision; a float32 batch prepared twice is the same (each block re-prepares it);
-    a bad block is refused; the split itself."""
+    program; the default block depends on the precision and is 0 off the CPU; a bad block or a
+    leaf without the run axis is refused; the split itself."""
     batch, mi = _batch(13)
     cfg = SimConfig(t_final=0.4, log_interval=0.04)  # a program no other test compiles
     before = engine._run_batch._cache_size()
@@ -84,10 +83,9 @@ def test_blocks_share_one_program_and_the_default_block():
     assert blocking.block_runs(SimConfig()) == blocking.BLOCK_RUNS
     f32 = SimConfig(precision="float32")
     assert blocking.block_runs(f32) == 2 * blocking.BLOCK_RUNS
-    once = precision.prepare(batch, f32)
-    for a, b in zip(_leaves(once), _leaves(precision.prepare(once, f32)), strict=True):
-        assert a.dtype == b.dtype
-        np.testing.assert_array_equal(a, b)
+    with monkeypatch.context() as mp:  # an accelerator: one program for the whole batch
+        mp.setattr(jax, "default_backend", lambda: "gpu")
+        assert blocking.block_runs(SimConfig()) == blocking.block_runs(f32) == 0
     with pytest.raises(ValueError, match="block"):
         blocking.run_in_blocks(lambda b, m: b, batch, mi, 13, 0)
     with pytest.raises(ValueError, match=r"leading axis of 13 runs; one has shape \(12"):

@@ -76,7 +76,11 @@ def batch_axes(batch: Any, varying: Any = ()) -> tuple[int | None, ...]:
 
 def block_runs(cfg: Any) -> int:
     """Runs per block for ``cfg``'s precision: :data:`BLOCK_RUNS` for float64, twice that for
-    float32 (half the bytes per value)."""
+    float32 (half the bytes per value); 0 (one program for the whole batch) where JAX's default
+    backend is not the CPU — a GPU wants every run in one program, and the cache argument above
+    is the CPU's."""
+    if jax.default_backend() != "cpu":
+        return 0
     return BLOCK_RUNS * (2 if getattr(cfg, "precision", "float64") == "float32" else 1)
 
 
