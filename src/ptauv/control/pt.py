@@ -9,7 +9,8 @@ In a batch the powers are computed behind a conditional (:func:`fusion_boundarie
 simulator while it traces a batch's closed loop in its fast form, ``sim.blocking.fast_form``):
 XLA's CPU fusion otherwise copies the ``exp``/``log`` into every kernel that reads the power, and a
 Case 1 sweep batch ran 25–30 % slower (``benchmarks/RESULTS.md``). Single runs compute them inline
-(their program is unchanged). """
+(their program is unchanged).
+"""
 
 from __future__ import annotations
 

@@ -52,11 +52,11 @@ def fast_form(size: int | None, n_steps: int) -> bool:
     Heavy with its thrusters 15–18 s against 7.3 s, where the single run's form also runs
     faster; ``benchmarks/RESULTS.md``): below :data:`SMALL_RUN_STEPS` run-steps (8 runs × 32 s
     of Case 1 at 1 ms) the run costs at most ~0.5 s more on the project's machine, while the
-    compile saves 2–10 s on every cold cache. ``run_batch`` asks with the whole batch's size and
-its compiled horizon's steps (:func:`ptauv.sim.engine.compiled_config`), logged or not, so a
-sweep chunk takes one form whether or not it keeps trajectories; ``simulate_pure`` called
-directly (the tuner, the falsifier) with its own ``size`` and horizon. ``size=None``
-(unknown): the fast form."""
+    compile saves 2–10 s on every cold cache. ``run_batch`` asks with the whole batch's size
+    and its compiled horizon's steps (:func:`ptauv.sim.engine.compiled_config`), logged or not,
+    so a sweep chunk takes one form whether or not it keeps trajectories; ``simulate_pure``
+    called directly (the tuner, the falsifier) with its own ``size`` and horizon.
+    ``size=None`` (unknown): the fast form."""
     return size is None or size * n_steps > SMALL_RUN_STEPS
 
 

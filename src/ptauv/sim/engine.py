@@ -74,8 +74,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     structure whose horizons round to the same compiled horizon share one program; the steps
     taken, and so every result, are those of ``cfg`` with ``t_final = n_live·dt``.
 
-    ``fast`` (static): a batch's form, :func:`ptauv.sim.blocking.fast_form` (None: decided
-    from ``size`` and ``cfg``'s steps; ignored for one run).
+    ``fast`` (static): a batch's form (:func:`ptauv.sim.blocking.fast_form`; None: from ``size``).
     """
     ensure_registered()  # (blocks defined before JAX: see ptauv.pytrees)
     if precision.reduced(cfg):
@@ -377,7 +376,9 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
     if len(axes) != len(leaves):
         raise ValueError(f"axes has {len(axes)} entries for {len(leaves)} scenario leaves")
     size = int(np.shape(leaves[0])[0])
-    fast = blocking.fast_form(size, compiled_config(cfg).n_steps)
+    compiled = compiled_config(cfg)
+    big = cfg if logs or traced else compiled  # logs: exact
+    fast = blocking.fast_form(size, compiled.n_steps)  # logged or not: one form
     per_block = blocking.block_runs(cfg) if block is None else int(block)
 
     def one(b: Scenario, m: Any) -> SimResult:  # one compiled call (the whole batch's axes)
@@ -385,7 +386,6 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
         packed = jax.tree_util.tree_unflatten(tdef, [np.asarray(x)[0] if ax is None else x
                                                      for x, ax in zip(lv, axes)])
         n = int(np.shape(lv[0])[0])
-        big = cfg if logs or traced else compiled_config(cfg)  # logs: exact
         with precision.loop_precision(cfg):
             if big is cfg:
                 res = _run_batch(packed, cfg, m, bool(logs), tuple(axes), n, bool(remat),
