@@ -133,6 +133,47 @@ def test_the_lazy_dask_probe_gives_xarray_the_same_answers():
     assert r.stdout.strip() == "ok", r.stderr
 
 
+@pytest.mark.slow  # a Dask client in a fresh interpreter: ~7 s
+def test_the_lazy_scheduler_probe_gives_xarray_the_same_answers(tmp_path):
+    """The probe's second half: writing a NetCDF file does not import ``distributed`` and the
+    file is the one xarray writes without the probe; with a scheduler configured, or once
+    ``distributed`` is imported (a client may exist), xarray's own answer is given."""
+    code = textwrap.dedent(f"""
+        import sys
+        import numpy as np
+        import xarray as xr
+        from xarray.backends import locks, writers
+        original = locks.get_dask_scheduler
+        ds = xr.Dataset({{"a": (("t",), np.arange(3.0))}}, attrs={{"x": 1}})
+        from ptauv.dask_probe import install
+        install()
+        lazy = writers.get_dask_scheduler
+        assert lazy is locks.get_dask_scheduler and lazy is not original
+        install()  # a second install keeps the one probe
+        assert writers.get_dask_scheduler is lazy
+        ds.to_netcdf({str(tmp_path / "lazy.nc")!r})
+        assert "distributed" not in sys.modules and lazy() is None
+        import dask
+        with dask.config.set(scheduler="processes"):
+            assert lazy() == original() == "multiprocessing"
+        assert "distributed" not in sys.modules or lazy() == original()
+        from dask.distributed import Client
+        with Client(processes=False, n_workers=1, threads_per_worker=1,
+                    dashboard_address=None):
+            assert lazy() == original() == "distributed"
+        assert lazy() == original(), (lazy(), original())
+        print("ok")
+        """)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.stdout.strip() == "ok", r.stderr
+    import numpy as np
+    import xarray as xr
+
+    xr.Dataset({"a": (("t",), np.arange(3.0))}, attrs={"x": 1}).to_netcdf(tmp_path / "plain.nc")
+    with xr.open_dataset(tmp_path / "lazy.nc") as a, xr.open_dataset(tmp_path / "plain.nc") as b:
+        assert a.identical(b)
+
+
 def test_blocks_are_registered_where_ptauv_meets_jax_even_if_the_hook_was_bypassed():
     """Another import hook ahead of ptauv's resolves ``jax`` itself: the pending classes are
     still registered where ptauv's code meets JAX (here :mod:`ptauv.jax_config`)."""
