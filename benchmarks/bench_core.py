@@ -108,6 +108,8 @@ def main() -> None:
                     help="the Case 1 batches' loop precisions (SimConfig.precision)")
     ap.add_argument("--case1", action=argparse.BooleanOptionalAction, default=True,
                     help="also time the Case 1 closed loop (sliding mode + oracle observer)")
+    ap.add_argument("--startup", action=argparse.BooleanOptionalAction, default=True,
+                    help="also time the ptauv commands in fresh processes (bench_startup.py)")
     args = ap.parse_args()
     if args.compile_phase:
         _compile_phase()
@@ -188,6 +190,11 @@ def main() -> None:
                     ratio = "" if c_us is None else f" = {rate * c_us * 1e-6:.2f}x the C's steps/s"
                     print(f"Case 1 closed loop, batch {n:5d} ({label}, {prec}): {rate:,.0f} "
                           f"run-steps/s ({us:.2f} us per run-step){ratio}")
+    if args.startup:  # the commands' wall time, each in a fresh process
+        here = os.path.dirname(os.path.abspath(__file__))
+        r = subprocess.run([sys.executable, os.path.join(here, "bench_startup.py"), "--repeat",
+                            "3"], capture_output=True, text=True, check=True)
+        print(r.stdout, end="")
 
 
 if __name__ == "__main__":
