@@ -7,6 +7,14 @@ os.environ.setdefault("PTAUV_CACHE_DIR", os.path.join(os.path.dirname(__file__),
 # free to use every core (the pinning itself is tested in a subprocess)
 os.environ.setdefault("PTAUV_PIN", "0")
 
+# OpenBLAS's AVX2 kernels on every AVX2 CPU (AVX-512 ones round differently, and the
+# BlueROV2 presets' recorded trajectories amplify that; ptauv.blas_kernels), before NumPy loads
+from ptauv.blas_kernels import cpu_flags, pin_blas_kernels  # noqa: E402
+
+_BLAS = pin_blas_kernels()
+assert _BLAS is not None or not {"avx2", "fma"} <= cpu_flags() or os.environ.get(
+    "PTAUV_BLAS_DEFAULTS") == "1", "NumPy or SciPy was imported before tests/conftest.py"
+
 import ptauv  # noqa: E402,F401  (enables x64 before any array exists)
 
 ptauv.enable_compilation_cache()  # the tests' own cache (PTAUV_CACHE_DIR above)

@@ -103,8 +103,9 @@ def write_provenance(out: Path, *, start: str, command: Sequence[str] | None = N
                      inputs: Iterable[str] = (), seeds: Mapping[str, Any] | None = None,
                      extra: Mapping[str, Any] | None = None) -> Path:
     """Write ``out/provenance.json`` — call it last: ptauv and git versions, Python, JAX, the
-    device, ``XLA_FLAGS``, seeds, SHA-256 of every input file (presets by name), the command
-    line, start and end time, and the files written."""
+    device, ``XLA_FLAGS``, ``OPENBLAS_CORETYPE`` (:mod:`ptauv.blas_kernels`), seeds, SHA-256 of
+    every input file (presets by name), the command line, start and end time, and the files
+    written."""
     import jax
     import jaxlib
 
@@ -131,6 +132,7 @@ def write_provenance(out: Path, *, start: str, command: Sequence[str] | None = N
         "jax": jax.__version__,
         "jaxlib": jaxlib.__version__,
         "XLA_FLAGS": os.environ.get("XLA_FLAGS", ""),
+        "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", ""),
         "device": f"{dev.platform}: {dev.device_kind}",
         "command": list(command if command is not None else sys.argv),
         "inputs_sha256": hashes,

@@ -37,6 +37,9 @@ def _main(debug: Annotated[bool, typer.Option(
         "--debug", help="re-raise internal errors with their traceback")] = False) -> None:
     """Predefined-time fault-tolerant AUV trajectory tracking (ptauv)."""
     _STATE["debug"] = debug
+    from ..blas_kernels import pin_blas_kernels
+
+    pin_blas_kernels()  # before NumPy loads OpenBLAS: the same kernels on every AVX2 CPU
 
 
 def setup_jax() -> None:
