@@ -54,7 +54,10 @@ powers, the active-set allocator, the ptsmo observer's sign terms): the same pre
 with XLA's two CPU loop emitters (with and without the suite's
 `--xla_cpu_use_fusion_emitters=false`) differ by 5.7e-12 m in η, 1.9e-8 m/s in ν and 7.1e-5 N
 in τ_c (NFTSMC; measured 2026-12-17), so η 1e-8, ν 5e-7, forces 1e-3 N (of a 50 N box); the
-data are recorded with the suite's flags.
+data are recorded with the suite's flags. They hold on an AVX-512 CPU only with OpenBLAS's AVX2
+kernels, which tests/conftest.py pins (``ptauv.blas_kernels``): with its AVX-512 kernels the
+allocator's LAPACK eigendecomposition rounds differently and η moved by up to 4.9e-5 m, τ_c by
+0.49 N (measured 2026-12-21).
 
 Case 2's ν tolerance is set by the loop's own conditioning: near 2.1–2.3 s the heave error
 crosses zero through the non-Lipschitz sig^{1−p1} term, and a one-ulp change of η(0) or of a
