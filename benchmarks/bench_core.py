@@ -192,9 +192,8 @@ def main() -> None:
                           f"run-steps/s ({us:.2f} us per run-step){ratio}")
     if args.startup:  # the commands' wall time, each in a fresh process
         here = os.path.dirname(os.path.abspath(__file__))
-        r = subprocess.run([sys.executable, os.path.join(here, "bench_startup.py"), "--repeat",
-                            "3"], capture_output=True, text=True, check=True)
-        print(r.stdout, end="")
+        subprocess.run([sys.executable, os.path.join(here, "bench_startup.py"), "--repeat", "3"],
+                       check=True)  # its lines (and any error) straight to this terminal
 
 
 if __name__ == "__main__":

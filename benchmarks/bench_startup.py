@@ -10,8 +10,10 @@ between hours on the project's VM: compare versions by alternating, in one call 
 
     python benchmarks/bench_startup.py [--repeat 5]
 
-Targets (issue 23): the light commands ≤ 0.5 s (``show`` and ``thrusters`` ≤ 2 s), ``ptauv run``
-of a 2 s scenario ≤ 2.5 s with ``--figures none`` and ≤ 3.5 s with PNG.
+Each ``ptauv …`` row runs ``python -m ptauv.cli …`` with this interpreter (the console script
+runs the same code). Targets (issue 23): the light commands ≤ 0.5 s
+(``show`` and ``thrusters`` ≤ 2 s), ``ptauv run`` of a 2 s scenario ≤ 2.5 s with ``--figures
+none`` and ≤ 3.5 s with PNG.
 """
 
 from __future__ import annotations

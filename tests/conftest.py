@@ -9,11 +9,14 @@ os.environ.setdefault("PTAUV_PIN", "0")
 
 # OpenBLAS's AVX2 kernels on every AVX2 CPU (AVX-512 ones round differently, and the
 # BlueROV2 presets' recorded trajectories amplify that; ptauv.blas_kernels), before NumPy loads
-from ptauv.blas_kernels import cpu_flags, pin_blas_kernels  # noqa: E402
+from ptauv.blas_kernels import applies, pin_blas_kernels  # noqa: E402
 
-_BLAS = pin_blas_kernels()
-assert _BLAS is not None or not {"avx2", "fma"} <= cpu_flags() or os.environ.get(
-    "PTAUV_BLAS_DEFAULTS") == "1", "NumPy or SciPy was imported before tests/conftest.py"
+if applies() and pin_blas_kernels() is None:  # a plugin loaded NumPy first (pytest-randomly)
+    import sys  # noqa: E402
+
+    print("tests/conftest.py: NumPy or SciPy was imported before OpenBLAS's kernels could be "
+          "pinned; on an AVX-512 CPU the BlueROV2 regression tests may then fail "
+          "(run with OPENBLAS_CORETYPE=Haswell)", file=sys.stderr)
 
 import ptauv  # noqa: E402,F401  (enables x64 before any array exists)
 

@@ -10,6 +10,8 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 from ptauv.blas_kernels import CORETYPE, cpu_flags
 
 
@@ -63,6 +65,7 @@ def test_pin_sets_haswell_only_where_it_can_and_may():
     assert off == ["None", "None"]
 
 
+@pytest.mark.slow  # a ptauv run in a subprocess
 def test_the_command_pins_before_numpy_and_records_it(tmp_path):
     """The app's callback pins (here in a fresh interpreter, as the console script runs it);
     ``provenance.json`` records the value in effect."""

@@ -152,7 +152,8 @@ def test_the_lazy_scheduler_probe_gives_xarray_the_same_answers(tmp_path):
         install()  # a second install keeps the one probe
         assert writers.get_dask_scheduler is lazy
         ds.to_netcdf({str(tmp_path / "lazy.nc")!r})
-        assert "distributed" not in sys.modules and lazy() is None
+        assert "distributed" not in sys.modules and lazy() == "threaded"
+        assert original() == "threaded"  # xarray's own answer (it imports distributed)
         import dask
         with dask.config.set(scheduler="processes"):
             assert lazy() == original() == "multiprocessing"

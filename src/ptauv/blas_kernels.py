@@ -12,11 +12,14 @@ LAPACK and are unaffected.
 
 :func:`pin_blas_kernels` sets ``OPENBLAS_CORETYPE=Haswell`` — OpenBLAS's AVX2 + FMA kernels,
 which it also uses on AMD Zen — before NumPy or SciPy load OpenBLAS, where the CPU has AVX2 and
-FMA. The ``ptauv`` command calls it first thing (its Dask workers inherit it), and so does the
-test suite, whose recorded trajectories then hold on every such machine. It changes nothing when
-``OPENBLAS_CORETYPE`` is already set (the user's choice), on other CPUs, when NumPy or SciPy are
-already imported (too late: the kernels are chosen), or with ``PTAUV_BLAS_DEFAULTS=1``. Importing
-ptauv as a library never calls it. The value in effect is recorded in ``provenance.json``.
+FMA (read from Linux's ``/proc/cpuinfo``: elsewhere nothing is pinned). The ``ptauv`` command
+calls it first thing (its Dask workers inherit it), and so does the test suite, whose recorded
+trajectories then hold on every such machine. It changes nothing when ``OPENBLAS_CORETYPE`` is
+already set (the user's choice), on other CPUs, when NumPy or SciPy are already imported (too
+late: the kernels are chosen), or with ``PTAUV_BLAS_DEFAULTS=1``. Importing ptauv as a library
+never calls it. The variable is recorded in ``provenance.json`` and is part of the environment a
+sweep's workers must share (:func:`ptauv.jax_config.environment`); it names the kernels asked
+for, which an OpenBLAS built for one CPU, or another BLAS, ignores.
 """
 
 from __future__ import annotations
@@ -31,30 +34,41 @@ CORETYPE = "Haswell"
 
 
 def cpu_flags(cpuinfo: str | Path = "/proc/cpuinfo") -> frozenset[str]:
-    """The CPU's feature flags from Linux's ``/proc/cpuinfo`` (empty where it is not readable)."""
+    """The CPU's feature flags from Linux's ``/proc/cpuinfo`` (its first ``flags`` line; empty
+    where the file is not readable, as off Linux)."""
     try:
-        text = Path(cpuinfo).read_text()
+        with open(cpuinfo) as f:
+            for line in f:
+                if line.startswith("flags"):
+                    return frozenset(line.partition(":")[2].split())
     except OSError:
-        return frozenset()
-    for line in text.splitlines():
-        if line.startswith("flags"):
-            return frozenset(line.partition(":")[2].split())
+        pass
     return frozenset()
+
+
+def applies(flags: frozenset[str] | None = None) -> bool:
+    """Whether :func:`pin_blas_kernels` pins here: not opted out (``PTAUV_BLAS_DEFAULTS=1``), no
+    ``OPENBLAS_CORETYPE`` of the user's, an x86-64 CPU whose ``flags`` (default
+    :func:`cpu_flags`: Linux only) include AVX2 and FMA."""
+    if os.environ.get("PTAUV_BLAS_DEFAULTS", "").strip() == "1":
+        return False
+    if os.environ.get("OPENBLAS_CORETYPE") or platform.machine().lower() not in ("x86_64",
+                                                                                "amd64"):
+        return False
+    return {"avx2", "fma"} <= (cpu_flags() if flags is None else flags)
 
 
 def pin_blas_kernels(flags: frozenset[str] | None = None) -> str | None:
     """Select OpenBLAS's AVX2 kernels for this process and those it starts (see the module
-    docstring); ``flags``: the CPU's (default :func:`cpu_flags`). Returns the
-    ``OPENBLAS_CORETYPE`` now in effect (the user's own when set), or ``None`` where nothing is
-    pinned: ``PTAUV_BLAS_DEFAULTS=1``, not x86-64, no AVX2 or FMA, or NumPy / SciPy loaded."""
+    docstring) where :func:`applies`. Returns the ``OPENBLAS_CORETYPE`` now in effect (the
+    user's own when set), or ``None`` where nothing is pinned: opted out, not x86-64 with AVX2
+    and FMA (or not Linux), or NumPy / SciPy loaded already."""
     if os.environ.get("PTAUV_BLAS_DEFAULTS", "").strip() == "1":
         return None
     if os.environ.get("OPENBLAS_CORETYPE"):
         return os.environ["OPENBLAS_CORETYPE"]
-    if platform.machine().lower() not in ("x86_64", "amd64"):
-        return None
-    if not {"avx2", "fma"} <= (cpu_flags() if flags is None else flags):
-        return None  # the Haswell kernels would not run here
+    if not applies(flags):
+        return None  # the Haswell kernels would not run here (or cannot be known to)
     if "numpy" in sys.modules or "scipy" in sys.modules:
         return None  # OpenBLAS has chosen its kernels already
     os.environ["OPENBLAS_CORETYPE"] = CORETYPE

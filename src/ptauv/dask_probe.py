@@ -11,8 +11,8 @@ answer is the one xarray would give.
 Writing a NetCDF file, xarray asks which Dask scheduler is active (``get_dask_scheduler``), and
 Dask's own answer imports ``distributed`` to look for a client: another 0.2–0.3 s. With
 ``distributed`` not imported no client can exist, and with no scheduler set in Dask's
-configuration the answer is ``None``; :func:`install` gives that answer without the import and
-asks xarray's own function in every other case. The ``ptauv`` command installs both
+configuration xarray's answer is ``"threaded"``; :func:`install` gives that answer without the
+import and asks xarray's own function in every other case. The ``ptauv`` command installs both
 (``setup_jax``); importing ptauv as a library does not.
 """
 
@@ -44,7 +44,7 @@ def _lazy_scheduler(original: Callable[..., str | None]) -> Callable[..., str | 
             import dask
 
             if not dask.config.get("scheduler", None) and not dask.config.get("get", None):
-                return None  # what Dask answers with no client and no configured scheduler
+                return "threaded"  # xarray's answer when Dask names no scheduler (no client)
         return original(get, collection)
 
     get_dask_scheduler._ptauv_lazy = True  # type: ignore[attr-defined]

@@ -127,13 +127,14 @@ class EnvironmentMismatch(RuntimeError):
     differs and how to start a matching worker)."""
 
 
-RESULT_KEYS = ("ptauv", "jax", "jaxlib", "XLA_FLAGS", "x64", "cpu_features")
+RESULT_KEYS = ("ptauv", "jax", "jaxlib", "XLA_FLAGS", "OPENBLAS_CORETYPE", "x64", "cpu_features")
 """The parts of :func:`environment` that change results (compared between client and workers)."""
 
 
 def environment() -> dict[str, object]:
     """The environment this process computes in: ptauv, JAX and jaxlib versions, ``XLA_FLAGS``
-    as this process set it (XLA reads it once, when its backend starts), float64 mode, the CPU
+    as this process set it (XLA reads it once, when its backend starts), ``OPENBLAS_CORETYPE``
+    (the LAPACK kernels, :mod:`ptauv.blas_kernels`), float64 mode, the CPU
     features XLA's CPU compiler may target (as NumPy detects them) and the machine."""
     import platform
 
@@ -147,6 +148,7 @@ def environment() -> dict[str, object]:
         from numpy.core._multiarray_umath import __cpu_features__ as feats
     return {"ptauv": __version__, "jax": jax.__version__, "jaxlib": jaxlib.__version__,
             "XLA_FLAGS": " ".join(sorted(os.environ.get("XLA_FLAGS", "").split())),
+            "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", ""),
             "x64": bool(jax.config.read("jax_enable_x64")),
             "cpu_features": sorted(k for k, v in feats.items() if v),
             "machine": platform.machine(), "host": platform.node()}
@@ -162,5 +164,6 @@ def check_environment(mine: dict[str, object], theirs: dict[str, object], who: s
     raise EnvironmentMismatch(
         f"{who} computes in another environment ({shown}); its results would not equal this "
         "process's in the last bits. Start workers with `ptauv worker SCHEDULER` (or `dask "
-        "worker SCHEDULER --preload ptauv.dask_preload`) with the same ptauv, JAX and jaxlib, "
-        "on machines with the same CPU features (docs/sweeps.md)")
+        "worker SCHEDULER --preload ptauv.dask_preload` with the same OPENBLAS_CORETYPE in its "
+        "environment) with the same ptauv, JAX and jaxlib, on machines with the same CPU "
+        "features (docs/sweeps.md)")
