@@ -12,7 +12,7 @@ import textwrap
 
 import pytest
 
-from ptauv.blas_kernels import CORETYPE, cpu_flags
+from ptauv.blas_kernels import CORETYPE, cpu_flags, loaded_cores
 
 
 def _fresh(code: str, **env: str) -> list[str]:
@@ -34,6 +34,21 @@ def test_cpu_flags_reads_the_flags_line(tmp_path):
     assert cpu_flags(tmp_path / "missing") == frozenset()
     (tmp_path / "noflags").write_text("processor\t: 0\n")
     assert cpu_flags(tmp_path / "noflags") == frozenset()
+
+
+def test_loaded_cores_report_the_kernels_in_use(tmp_path):
+    """What each loaded OpenBLAS says it runs: here (NumPy loaded, conftest pinned where it
+    applies) the pinned kernels; nothing from a process map without OpenBLAS, or without one."""
+    (tmp_path / "maps").write_text("7f00-7f01 r-xp 00000000 08:01 1 /usr/lib/libc.so.6\n")
+    assert loaded_cores(tmp_path / "maps") == {}
+    assert loaded_cores(tmp_path / "missing") == {}
+    import numpy as np
+
+    np.linalg.eigh(np.eye(3))  # (NumPy's OpenBLAS is loaded with NumPy)
+    cores = loaded_cores()
+    assert all(isinstance(v, str) for v in cores.values())
+    if os.environ.get("OPENBLAS_CORETYPE") == CORETYPE and cores:
+        assert set(cores.values()) == {CORETYPE}, cores
 
 
 def test_pin_sets_haswell_only_where_it_can_and_may():
@@ -89,3 +104,5 @@ def test_the_command_pins_before_numpy_and_records_it(tmp_path):
     assert r.returncode == 0, r.stderr
     prov = json.loads((tmp_path / "o" / "provenance.json").read_text())
     assert prov["OPENBLAS_CORETYPE"] == os.environ.get("OPENBLAS_CORETYPE", "")
+    if prov["OPENBLAS_CORETYPE"] == CORETYPE:  # what ran: the pinned kernels, where reported
+        assert set(prov["openblas_cores"].values()) <= {CORETYPE}, prov["openblas_cores"]

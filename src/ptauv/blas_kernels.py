@@ -19,7 +19,8 @@ already set (the user's choice), on other CPUs, when NumPy or SciPy are already 
 late: the kernels are chosen), or with ``PTAUV_BLAS_DEFAULTS=1``. Importing ptauv as a library
 never calls it. The variable is recorded in ``provenance.json`` and is part of the environment a
 sweep's workers must share (:func:`ptauv.jax_config.environment`); it names the kernels asked
-for, which an OpenBLAS built for one CPU, or another BLAS, ignores.
+for, which an OpenBLAS built for one CPU, or another BLAS, ignores, so ``provenance.json`` also
+lists what each loaded OpenBLAS reports (:func:`loaded_cores`).
 """
 
 from __future__ import annotations
@@ -73,3 +74,38 @@ def pin_blas_kernels(flags: frozenset[str] | None = None) -> str | None:
         return None  # OpenBLAS has chosen its kernels already
     os.environ["OPENBLAS_CORETYPE"] = CORETYPE
     return CORETYPE
+
+
+_CORENAME = ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename",
+             "openblas_get_corename64_", "openblas_get_corename")
+
+
+def loaded_cores(maps: str | Path = "/proc/self/maps") -> dict[str, str]:
+    """The kernel set each OpenBLAS loaded in this process reports (``openblas_get_corename``),
+    by library file name — what ran, where ``OPENBLAS_CORETYPE`` only says what was asked for.
+    Empty where none is loaded yet or it cannot be known (off Linux, another BLAS)."""
+    import ctypes
+
+    paths: set[str] = set()
+    try:
+        with open(maps) as f:
+            for line in f:
+                parts = line.split()
+                if len(parts) >= 6 and "openblas" in parts[5].rsplit("/", 1)[-1].lower():
+                    paths.add(parts[5])
+    except OSError:
+        return {}
+    out: dict[str, str] = {}
+    for path in sorted(paths):
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for sym in _CORENAME:
+            fn = getattr(lib, sym, None)
+            if fn is not None:
+                fn.restype = ctypes.c_char_p
+                name = fn()
+                out[Path(path).name] = name.decode() if name else ""
+                break
+    return out

@@ -103,13 +103,14 @@ def write_provenance(out: Path, *, start: str, command: Sequence[str] | None = N
                      inputs: Iterable[str] = (), seeds: Mapping[str, Any] | None = None,
                      extra: Mapping[str, Any] | None = None) -> Path:
     """Write ``out/provenance.json`` — call it last: ptauv and git versions, Python, JAX, the
-    device, ``XLA_FLAGS``, ``OPENBLAS_CORETYPE`` (:mod:`ptauv.blas_kernels`), seeds, SHA-256 of
-    every input file (presets by name), the command line, start and end time, and the files
-    written."""
+    device, ``XLA_FLAGS``, ``OPENBLAS_CORETYPE`` and the kernels each loaded OpenBLAS reports
+    (:mod:`ptauv.blas_kernels`), seeds, SHA-256 of every input file (presets by name), the
+    command line, start and end time, and the files written."""
     import jax
     import jaxlib
 
     from . import __version__
+    from .blas_kernels import loaded_cores
     from .registry import plugin_hashes
 
     hashes: dict[str, str] = {}
@@ -133,6 +134,7 @@ def write_provenance(out: Path, *, start: str, command: Sequence[str] | None = N
         "jaxlib": jaxlib.__version__,
         "XLA_FLAGS": os.environ.get("XLA_FLAGS", ""),
         "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", ""),
+        "openblas_cores": loaded_cores(),
         "device": f"{dev.platform}: {dev.device_kind}",
         "command": list(command if command is not None else sys.argv),
         "inputs_sha256": hashes,
