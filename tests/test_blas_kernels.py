@@ -53,7 +53,7 @@ def test_loaded_cores_report_the_kernels_in_use(tmp_path):
 
 def test_pin_sets_haswell_only_where_it_can_and_may():
     out = _fresh("""
-        import os, platform, sys
+        import os, platform
         platform.machine = lambda: "x86_64"
         from ptauv.blas_kernels import pin_blas_kernels
         good = frozenset({"avx2", "fma", "sse2"})
@@ -85,8 +85,7 @@ def test_the_command_pins_before_numpy_and_records_it(tmp_path):
     """The app's callback pins (here in a fresh interpreter, as the console script runs it);
     ``provenance.json`` records the value in effect."""
     out = _fresh("""
-        import os, sys
-        from ptauv.blas_kernels import cpu_flags, pin_blas_kernels
+        import os
         from ptauv.cli import app
         try:
             app(["scenarios"])

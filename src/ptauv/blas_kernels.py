@@ -47,14 +47,17 @@ def cpu_flags(cpuinfo: str | Path = "/proc/cpuinfo") -> frozenset[str]:
     return frozenset()
 
 
+def _opted_out() -> bool:
+    return os.environ.get("PTAUV_BLAS_DEFAULTS", "").strip() == "1"
+
+
 def applies(flags: frozenset[str] | None = None) -> bool:
     """Whether :func:`pin_blas_kernels` pins here: not opted out (``PTAUV_BLAS_DEFAULTS=1``), no
     ``OPENBLAS_CORETYPE`` of the user's, an x86-64 CPU whose ``flags`` (default
     :func:`cpu_flags`: Linux only) include AVX2 and FMA."""
-    if os.environ.get("PTAUV_BLAS_DEFAULTS", "").strip() == "1":
+    if _opted_out() or os.environ.get("OPENBLAS_CORETYPE"):
         return False
-    if os.environ.get("OPENBLAS_CORETYPE") or platform.machine().lower() not in ("x86_64",
-                                                                                "amd64"):
+    if platform.machine().lower() not in ("x86_64", "amd64"):
         return False
     return {"avx2", "fma"} <= (cpu_flags() if flags is None else flags)
 
@@ -64,10 +67,10 @@ def pin_blas_kernels(flags: frozenset[str] | None = None) -> str | None:
     docstring) where :func:`applies`. Returns the ``OPENBLAS_CORETYPE`` now in effect (the
     user's own when set), or ``None`` where nothing is pinned: opted out, not x86-64 with AVX2
     and FMA (or not Linux), or NumPy / SciPy loaded already."""
-    if os.environ.get("PTAUV_BLAS_DEFAULTS", "").strip() == "1":
+    if _opted_out():
         return None
     if os.environ.get("OPENBLAS_CORETYPE"):
-        return os.environ["OPENBLAS_CORETYPE"]
+        return os.environ["OPENBLAS_CORETYPE"]  # the user's
     if not applies(flags):
         return None  # the Haswell kernels would not run here (or cannot be known to)
     if "numpy" in sys.modules or "scipy" in sys.modules:

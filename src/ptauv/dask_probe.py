@@ -41,8 +41,10 @@ class LazyDaskArray(metaclass=_LazyDaskArrayType):
 def _lazy_scheduler(original: Callable[..., str | None]) -> Callable[..., str | None]:
     def get_dask_scheduler(get: Any = None, collection: Any = None) -> str | None:
         if get is None and collection is None and "distributed" not in sys.modules:
-            import dask
-
+            try:
+                import dask
+            except ImportError:  # no Dask: xarray's own answer (None)
+                return original(get, collection)
             if not dask.config.get("scheduler", None) and not dask.config.get("get", None):
                 return "threaded"  # xarray's answer when Dask names no scheduler (no client)
         return original(get, collection)
