@@ -6,6 +6,10 @@ os.environ.setdefault("PTAUV_CACHE_DIR", os.path.join(os.path.dirname(__file__),
 # the CLI pins single runs to one core; keep the test process (and the LocalClusters it starts)
 # free to use every core (the pinning itself is tested in a subprocess)
 os.environ.setdefault("PTAUV_PIN", "0")
+# and draws the figures of `run` / `reproduce` in the command's own process: helper processes
+# (ptauv.background) only pay off beside a computing core, and both cores run tests here
+# (tests/test_background.py checks that they write the same bytes)
+os.environ.setdefault("PTAUV_BACKGROUND", "0")
 
 # OpenBLAS's AVX2 kernels on every AVX2 CPU (AVX-512 ones round differently, and the
 # BlueROV2 presets' recorded trajectories amplify that; ptauv.blas_kernels), before NumPy loads

@@ -105,13 +105,16 @@ def write_provenance(out: Path, *, start: str, command: Sequence[str] | None = N
     """Write ``out/provenance.json`` — call it last: ptauv and git versions, Python, JAX, the
     device, ``XLA_FLAGS``, ``OPENBLAS_CORETYPE`` and the kernels each loaded OpenBLAS reports
     (:mod:`ptauv.blas_kernels`), seeds, SHA-256 of every input file (presets by name), the
-    command line, start and end time, and the files written."""
+    command line, start and end time, and the files written (after waiting for those that
+    helper processes write: :func:`ptauv.background.wait`)."""
     import jax
     import jaxlib
 
-    from . import __version__
+    from . import __version__, background
     from .blas_kernels import loaded_cores
     from .registry import plugin_hashes
+
+    background.wait()
 
     hashes: dict[str, str] = {}
     for spec in inputs:

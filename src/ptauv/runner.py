@@ -16,10 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
+from . import __version__, background
+from .result_io import series, write_result_files
 from .scenario import ScenarioSpec
 from .sim.config import SimConfig
-from .sim.results import run_metrics, series, simulate, to_csv, to_netcdf
+from .sim.results import run_metrics, simulate
 from .sim.scenario import Scenario
 from .sim.state import FAIL_LABELS, FAIL_NONE
 
@@ -105,10 +106,10 @@ def run_spec(spec: ScenarioSpec, t_final: float | None = None,
 
 
 def write_results(results: Sequence[RunResult], out: Path) -> None:
-    """DIR/results/NAME.nc and NAME.csv for each run."""
+    """DIR/results/NAME.nc and NAME.csv for each run (by a helper process inside
+    :func:`ptauv.background.background`)."""
     for r in results:
-        to_netcdf(r.ds, out / "results" / f"{r.name}.nc")
-        to_csv(r.ds, out / "results" / f"{r.name}.csv")
+        background.call(write_result_files, r.ds, out / "results", r.name)
 
 
 def write_metrics(case: str, results: Sequence[RunResult], out: Path,
@@ -165,7 +166,7 @@ def run_and_write(spec: ScenarioSpec, out: Path, t_final: float | None = None,
     r = run_spec(spec, t_final, raise_on_failure=False)
     write_results([r], out)
     write_metrics("custom", [r], out)
-    if figures:
+    if figures:  # (inside ptauv.background.background: drawn by helper processes)
         from .plots.runs import plot_control, plot_errors
 
         tmax = plot_horizon(r)

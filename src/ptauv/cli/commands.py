@@ -89,7 +89,7 @@ def run(scenario: Annotated[str, typer.Argument(help="preset name or TOML scenar
             help="figure formats: png,svg | png | svg | none")] = "png,svg",
         allow_plugins: AllowPluginsOpt = False, plugin: PluginOpt = None) -> None:
     """Simulate one scenario: results (NetCDF, CSV), metrics.json, figures, provenance.json."""
-    with guard(out), consent(allow_plugins, plugin):
+    with guard(out, helpers=0 if figures == "none" else 1), consent(allow_plugins, plugin):
         from rich.markup import escape
 
         from ..outputs import check_dir, output_dir
@@ -129,7 +129,7 @@ def reproduce(case: Annotated[str, typer.Argument(
     from rich.table import Table
     from rich.text import Text
 
-    with guard(out):
+    with guard(out, helpers=2 if case in ("case1", "case2", "all") else 0):
         from ..outputs import check_dir, output_dir
         from ..reproduce import CASES, presets
         from ..reproduce import reproduce as run_case

@@ -82,14 +82,25 @@ def _anticipated() -> tuple[type[BaseException], ...]:
 
 
 @contextlib.contextmanager
-def guard(out: Path | None, jax: bool = True) -> Iterator[None]:
+def guard(out: Path | None, jax: bool = True, helpers: int = 0) -> Iterator[None]:
     """Map anticipated input errors to exit 2 and anything unexpected to exit 3 (traceback
     saved), so no traceback reaches a user. Sets up JAX first (:func:`setup_jax`), unless
-    ``jax=False`` (a command that computes nothing in JAX and must not pay its import)."""
+    ``jax=False`` (a command that computes nothing in JAX and must not pay its import).
+    ``helpers``: start that many helper processes first (fewer or none as
+    ``PTAUV_BACKGROUND`` says, :func:`ptauv.background.workers_from_env`), which draw the
+    block's figures and write its result files while it computes; the block ends when they
+    have finished, and an error of theirs is handled as the block's own."""
     try:
-        if jax:
-            setup_jax()
-        yield
+        from ..background import background, workers_from_env
+
+        try:
+            n = workers_from_env(helpers) if helpers else 0
+        except ValueError as exc:
+            fail(str(exc))
+        with background(n):
+            if jax:
+                setup_jax()
+            yield
     except typer.Exit:
         raise
     except KeyboardInterrupt:

@@ -9,13 +9,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..sim.results import series
+from ..background import figure
+from ..result_io import series
 from .runs import FORMATS, new_figure, save
 
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
           "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
 
 
+@figure
 def path_3d(runs: Sequence[tuple[str, Any]], path: Path, title: str,
             formats: Sequence[str] = FORMATS) -> list[Path]:
     """The NED path (x, y, z) of each run against the reference η_d of the first, with the
@@ -39,6 +41,7 @@ def path_3d(runs: Sequence[tuple[str, Any]], path: Path, title: str,
     return save(fig, path, formats)
 
 
+@figure
 def errors_and_effort(runs: Sequence[tuple[str, Any]], tau_max: Sequence[float], path: Path,
                       title: str, formats: Sequence[str] = FORMATS) -> list[Path]:
     """Overlaid per controller: the position and attitude error norms (log scale) and the

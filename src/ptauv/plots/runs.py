@@ -8,12 +8,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
-from ..sim.results import series
+from ..background import figure, written
+from ..result_io import series
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 POS_LABELS = ("$x_e$ [m]", "$y_e$ [m]", "$z_e$ [m]")
 ATT_LABELS = (r"$\theta_e$ [rad]", r"$\psi_e$ [rad]")
@@ -37,6 +40,9 @@ FORMATS: tuple[str, ...] = ("png", "svg")
 
 def new_figure(**kw: Any) -> Figure:
     """A figure not attached to pyplot (garbage-collected when dropped)."""
+    from matplotlib.figure import Figure  # (here: a command whose figures a helper process
+    # draws, ptauv.background, never imports matplotlib)
+
     return Figure(**kw)
 
 
@@ -44,12 +50,10 @@ def save(fig: Figure, path: Path, formats: Sequence[str] = FORMATS, dpi: int = 1
          ) -> list[Path]:
     """Write ``fig`` as ``path`` with each suffix in ``formats``; returns the paths (PNG first
     when written)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    out = []
-    for ext in formats:
-        p = path.with_suffix("." + ext)
+    out = written(path, formats)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    for p in out:
         fig.savefig(p, dpi=dpi, bbox_inches="tight")
-        out.append(p)
     return out
 
 
@@ -63,6 +67,7 @@ def _vlines(ax: Any, marks: Sequence[tuple[float, str]], x_max: float | None = N
                     ha="left", fontsize=8)
 
 
+@figure
 def plot_errors(runs: Sequence[tuple[str, Any]], path: Path, title: str,
                 marks: Sequence[tuple[float, str]] = (), t_max: float | None = None,
                 formats: Sequence[str] = FORMATS) -> list[Path]:
@@ -93,6 +98,7 @@ def plot_errors(runs: Sequence[tuple[str, Any]], path: Path, title: str,
     return save(fig, path, formats)
 
 
+@figure
 def plot_control(ds: Any, tau_max: Sequence[float], path: Path, title: str,
                  t_max: float | None = None, formats: Sequence[str] = FORMATS) -> list[Path]:
     """Commanded τ_c (dashed) and applied sat(τ_c) (solid): forces and moments, with ±τ_max."""
@@ -127,6 +133,7 @@ def plot_control(ds: Any, tau_max: Sequence[float], path: Path, title: str,
     return save(fig, path, formats)
 
 
+@figure
 def plot_observer(runs: Sequence[tuple[str, Any]], path: Path, title: str,
                   marks: Sequence[tuple[float, str]] = (), t_max: float | None = None,
                   formats: Sequence[str] = FORMATS) -> list[Path]:

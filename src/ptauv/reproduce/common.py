@@ -56,9 +56,16 @@ def load_presets(names: Sequence[str], t_final: float | None = None) -> list[Sce
     return [with_horizon(load_scenario(n), t_final) for n in names]
 
 
-def run_many(specs: Sequence[ScenarioSpec], show: bool, label: str) -> list[RunResult]:
-    """Run validated scenarios (with a progress bar)."""
-    return [run_spec(s) for s in progress(list(specs), label, show, key=lambda s: s.name)]
+def run_many(specs: Sequence[ScenarioSpec], show: bool, label: str,
+             done: Callable[[RunResult], None] | None = None) -> list[RunResult]:
+    """Run validated scenarios (with a progress bar); ``done`` is called with each result as
+    it is ready (e.g. to write its files while the next one runs)."""
+    out = []
+    for s in progress(list(specs), label, show, key=lambda s: s.name):
+        out.append(run_spec(s))
+        if done is not None:
+            done(out[-1])
+    return out
 
 
 def reproduce(case: str, names: Sequence[str], figures: Callable[..., dict[str, Path]],
@@ -70,10 +77,14 @@ def reproduce(case: str, names: Sequence[str], figures: Callable[..., dict[str, 
     out = Path(out)
     specs = load_presets(list(names) + ([reference] if reference else []), t_final)
     start = now()
-    results = run_many(specs, show, case)
+
+    def done(r: RunResult) -> None:  # its files now (by a helper process, in the background)
+        if r.name != reference:
+            write_results([r], out)
+
+    results = run_many(specs, show, case, done)
     by = {r.name: r for r in results}
     results = [r for r in results if r.name != reference]
-    write_results(results, out)
     figs = figures(by, out / "figures")
     extra = {"reference_case1": by[reference].metrics} if reference else None
     doc_path = write_metrics(case, results, out, extra)

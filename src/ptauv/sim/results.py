@@ -20,16 +20,15 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import jax
 import numpy as np
-import pandas as pd
 import xarray as xr
 
 from ..blocks import stack, unstack
 from ..frames import units_for
+from ..result_io import CSV_FLOAT_FORMAT, load, series, to_csv, to_netcdf, write_csv  # noqa: F401
 from .config import SimConfig
 from .engine import run, run_batch
 from .failures import failure_quantity, state_labels
@@ -183,13 +182,6 @@ def to_dataset(res: SimResult, cfg: SimConfig, scenarios: Sequence[Scenario],
     return ds
 
 
-def series(ds: xr.Dataset, var: str) -> np.ndarray:
-    """A single run's variable as a (time, components) array whatever its component axis."""
-    da = ds[var]
-    comp = [d for d in da.dims if d not in ("time", "run")]
-    return da.transpose("time", *comp).values
-
-
 def _diverged(res: SimResult, cfg: SimConfig, i: int, quantity: str,
               run_index: int | None) -> SimulationDiverged:
     code = int(np.asarray(res.fail_code)[i])
@@ -234,94 +226,6 @@ def simulate_batch(scenarios: Sequence[Scenario] | Scenario, cfg: SimConfig | No
     res = jax.tree_util.tree_map(np.asarray, jax.device_get(run_batch(batched, cfg)))
     names = list(names) if names is not None else [f"run{i}" for i in range(len(items))]
     return to_dataset(res, cfg, items, names)
-
-
-def to_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write a result to NetCDF (netCDF4 engine); returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    out = ds.copy()
-    if "fail_quantity" in out:
-        out["fail_quantity"] = out["fail_quantity"].astype(str)
-    out.to_netcdf(path, engine="netcdf4")
-    return path
-
-
-def load(path: str | Path) -> xr.Dataset:
-    """Read a result written by :func:`to_netcdf`."""
-    return xr.load_dataset(path, engine="netcdf4")
-
-
-def to_csv(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write the time series of a result as CSV: one row per (run,) time, one column per
-    variable and component (``eta_e_x``, ``nu_u`` …)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    single = "run" not in ds.dims
-    runs = [None] if single else list(ds["run"].values)
-    rows = []
-    for r in runs:
-        sub = ds if r is None else ds.sel(run=r)
-        cols = {"time": sub["time"].values}
-        for name, var in sub.data_vars.items():
-            if "time" not in var.dims:
-                continue
-            comp = [d for d in var.dims if d != "time"]
-            if comp:
-                vals = var.transpose("time", comp[0]).values
-                for j, label in enumerate(sub[comp[0]].values):
-                    cols[f"{name}_{label}"] = vals[:, j]
-            else:
-                cols[name] = var.values
-        df = pd.DataFrame(cols)
-        if r is not None:
-            df.insert(0, "run", r)
-        rows.append(df)
-    write_csv(pd.concat(rows), path)
-    return path
-
-
-CSV_FLOAT_FORMAT = "%.12e"
-"""How :func:`to_csv` writes floats (13 significant digits; NaN as an empty field)."""
-
-
-def _csv_field(x: Any) -> str:
-    """One non-float field as pandas' CSV writer (csv module, minimal quoting) writes it."""
-    t = "" if x is None or (isinstance(x, float) and np.isnan(x)) else str(x)
-    if any(c in t for c in ',"\r\n'):
-        t = '"' + t.replace('"', '""') + '"'
-    return t
-
-
-def write_csv(df: pd.DataFrame, path: str | Path, float_format: str = CSV_FLOAT_FORMAT) -> Path:
-    """``df.to_csv(path, index=False, float_format=float_format)``, byte for byte (NaN as an
-    empty field, minimal quoting, ``\\n`` line ends), about 3.5× faster: a whole row is formatted
-    by one ``%`` on a tuple instead of one Python call per value (pandas took 2.2 s of a 100 s
-    run's 10,001 rows × 61 columns)."""
-    path = Path(path)
-    specs, cols, is_float = [], [], []
-    nan_rows = np.zeros(len(df), dtype=bool)
-    for name in df.columns:
-        v = df[name].to_numpy()
-        is_float.append(v.dtype.kind == "f")
-        if is_float[-1]:
-            specs.append(float_format)
-            cols.append(v.astype(np.float64).tolist())
-            nan_rows |= np.isnan(v)
-        else:
-            specs.append("%s")
-            cols.append([_csv_field(x) for x in v.tolist()])
-    row_fmt = ",".join(specs)
-    lines = [",".join(_csv_field(str(c)) for c in df.columns)]
-    for nan, row in zip(nan_rows, zip(*cols)):
-        if nan:  # pandas writes NaN as an empty field, '%' as "nan"
-            lines.append(",".join("" if fl and x != x else f % x
-                                  for f, fl, x in zip(specs, is_float, row)))
-        else:
-            lines.append(row_fmt % row)
-    with open(path, "w", newline="") as f:
-        f.write("\n".join(lines) + "\n")
-    return path
 
 
 def run_metrics(ds: Any, bound_s: float | None, tau_max: Sequence[float],
