@@ -13,11 +13,51 @@ from __future__ import annotations
 from . import commands, studies  # noqa: F401  (they register their commands on the app)
 from .common import app
 
-__all__ = ["app", "main"]
+__all__ = ["app", "leave", "main"]
 
 
-def main() -> None:  # pragma: no cover
-    app()
+def main() -> None:
+    """The ``ptauv`` command: the app, then :func:`leave` with its exit status."""
+    code: int | str | None = 0
+    try:
+        app()
+    except SystemExit as exc:
+        code = exc.code
+    leave(code)
+
+
+def leave(code: int | str | None) -> None:
+    """End the process with ``code`` as ``sys.exit`` would, but without the interpreter's
+    teardown of every module (0.4–0.5 s after a command that ran JAX, ~15 % of a short
+    ``ptauv run``; ``benchmarks/RESULTS.md``): the exit handlers (``atexit``: JAX's, logging's,
+    multiprocessing's) run first, then the standard streams are flushed and the process exits.
+    Falls back to ``sys.exit`` when another non-daemon thread is still alive (the interpreter
+    would wait for it), where ``atexit._run_exitfuncs`` is missing, or with
+    ``PTAUV_FAST_EXIT=0``."""
+    import atexit
+    import os
+    import sys
+    import threading
+
+    others = [t for t in threading.enumerate()
+              if t is not threading.main_thread() and t.is_alive() and not t.daemon]
+    run_exitfuncs = getattr(atexit, "_run_exitfuncs", None)
+    if others or run_exitfuncs is None or os.environ.get("PTAUV_FAST_EXIT", "").strip() == "0":
+        sys.exit(code)
+    if code is None:
+        status = 0
+    elif isinstance(code, int):
+        status = code & 0xFF
+    else:  # sys.exit("message"): printed to stderr, status 1
+        print(code, file=sys.stderr)
+        status = 1
+    run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # noqa: BLE001  (a closed pipe: nothing more can be said)
+            pass
+    os._exit(status)
 
 
 if __name__ == "__main__":  # pragma: no cover
