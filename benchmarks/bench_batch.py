@@ -34,7 +34,13 @@ def main() -> None:
     ap.add_argument("--c", action="store_true", help="also time the C reference loop")
     ap.add_argument("--block", type=int, default=None,
                     help="runs per block (run_batch's block; default the library's, 0: none)")
+    ap.add_argument("--xla-defaults", action="store_true",
+                    help="XLA's default flags, not the ptauv command's (use_fast_compile_flags)")
     args = ap.parse_args()
+    if not args.xla_defaults:  # what the ptauv command (and a sweep's workers) run with
+        from ptauv.jax_config import use_fast_compile_flags
+
+        use_fast_compile_flags()
 
     import jax
     import numpy as np

@@ -110,10 +110,16 @@ def main() -> None:
                     help="also time the Case 1 closed loop (sliding mode + oracle observer)")
     ap.add_argument("--startup", action=argparse.BooleanOptionalAction, default=True,
                     help="also time the ptauv commands in fresh processes (bench_startup.py)")
+    ap.add_argument("--xla-defaults", action="store_true",
+                    help="XLA's default flags, not the ptauv command's (use_fast_compile_flags)")
     args = ap.parse_args()
     if args.compile_phase:
         _compile_phase()
         return
+    if not args.xla_defaults:  # what the ptauv command runs with (its subprocesses inherit it)
+        from ptauv.jax_config import use_fast_compile_flags
+
+        use_fast_compile_flags()
 
     import jax
     import numpy as np
@@ -126,7 +132,7 @@ def main() -> None:
 
     print(f"# ptauv {ptauv.__version__}, jax {jax.__version__}, backend {jax.default_backend()}, "
           f"{jax.devices()[0].device_kind}, python {platform.python_version()}, "
-          f"{os.cpu_count()} CPUs")
+          f"{os.cpu_count()} CPUs, XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}")
     if not args.skip_compile:
         for loop in ("pd", "case1"):
             for flags in (True, False):

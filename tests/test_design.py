@@ -194,8 +194,8 @@ def test_pin_to_one_core_in_a_subprocess():
 
 @pytest.mark.slow
 def test_fast_compile_flags_only_before_xla_starts():
-    """The CLI's compiler flag goes into XLA_FLAGS before XLA starts, keeps a user's own setting
-    of it, is off with PTAUV_XLA_DEFAULTS=1, and is refused once XLA has started."""
+    """The CLI's compiler flags go into XLA_FLAGS before XLA starts, keep a user's own setting
+    of each, are off with PTAUV_XLA_DEFAULTS=1, and are refused once XLA has started."""
     out = _python("""
         import os
         os.environ.pop("XLA_FLAGS", None)
@@ -208,14 +208,16 @@ def test_fast_compile_flags_only_before_xla_starts():
         b = use_fast_compile_flags()
         print(a, b, flags)
         """)
-    assert out == "True False --xla_cpu_use_fusion_emitters=false"
+    assert out == ("True False --xla_cpu_use_fusion_emitters=false --xla_backend_extra_options="
+                   "xla_cpu_small_while_loop_byte_threshold=1000000")
     kept = _python("""
         import os
-        os.environ["XLA_FLAGS"] = "--xla_cpu_use_fusion_emitters=true"
+        os.environ["XLA_FLAGS"] = ("--xla_cpu_use_fusion_emitters=true "
+                                   "--xla_backend_extra_options=foo=1")
         from ptauv.jax_config import use_fast_compile_flags
         print(use_fast_compile_flags(), os.environ["XLA_FLAGS"])
         """)
-    assert kept == "True --xla_cpu_use_fusion_emitters=true"
+    assert kept == "True --xla_cpu_use_fusion_emitters=true --xla_backend_extra_options=foo=1"
     off = _python("""
         import os
         os.environ.pop("XLA_FLAGS", None)
@@ -348,3 +350,55 @@ def test_public_names_are_listed():
         assert hasattr(ptauv, n), n
     for n in sim.__all__:
         assert hasattr(sim, n), n
+
+
+def _loops_outside_small_calls(hlo: str) -> tuple[int, int]:
+    """(while loops XLA runs kernel by kernel, while loops compiled into one kernel inside an
+    ``xla_cpu_small_call``) of an optimised HLO module's text."""
+    import re
+
+    comps: dict[str, list[str]] = {}
+    cur = None
+    for line in hlo.splitlines():
+        m = re.match(r"^(?:ENTRY )?%?([\w.\-]+) .*\{$", line)
+        if m and not line.startswith(" "):
+            cur = m.group(1)
+            comps[cur] = []
+        elif line.startswith("}"):
+            cur = None
+        elif cur:
+            comps[cur].append(line)
+    inside = {c for lines in comps.values() for line in lines if "xla_cpu_small_call" in line
+              for c in re.findall(r"to_apply=%([\w.\-]+)", line)}
+    todo = list(inside)
+    while todo:  # every computation a small call reaches
+        for line in comps.get(todo.pop(), []):
+            for c in re.findall(r"%([\w.\-]+)", line):
+                if c in comps and c not in inside:
+                    inside.add(c)
+                    todo.append(c)
+    n_out = sum(" while(" in ln for c, lines in comps.items() if c not in inside for ln in lines)
+    n_in = sum(" while(" in ln for c in inside for ln in comps[c])
+    return n_out, n_in
+
+
+@pytest.mark.slow
+def test_a_single_runs_loops_compile_into_single_kernels():
+    """With the command's XLA flags (which the suite uses, ``tests/conftest.py``) the RK4 stage
+    loop, the steps between logs and the logging loop of a single run each compile into one
+    kernel (``ptauv.jax_config.SMALL_LOOP_BYTES``: 2.5× faster than one dispatched kernel per
+    fusion), while a 256-run batch keeps XLA's kernel-by-kernel loops (its compile time would
+    double)."""
+    import jax
+
+    from ptauv.sim.engine import _run_batch, run_compiled
+
+    cfg = ptauv.SimConfig(t_final=2.0)
+    single = run_compiled.lower(ptauv.Scenario(), cfg).compile().as_text()
+    assert _loops_outside_small_calls(single) == (0, 3)
+    n = 256
+    batch = ptauv.stack([ptauv.Scenario()] * n)
+    axes = (0,) * len(jax.tree_util.tree_leaves(batch))
+    big = _run_batch.lower(batch, cfg, None, False, axes, n, False, fast=None).compile().as_text()
+    n_out, n_in = _loops_outside_small_calls(big)
+    assert n_out >= 2 and n_in == 0

@@ -19,12 +19,18 @@ Environment variables
     :func:`use_fast_compile_flags`).
 
 **Compiler flags.** The ``ptauv`` command (and the test suite) call
-:func:`use_fast_compile_flags` before anything is compiled: it adds
-``--xla_cpu_use_fusion_emitters=false`` to ``XLA_FLAGS`` (unless that flag is already there).
-XLA's older CPU loop emitter compiles the closed loop about twice as fast (Case 1 cold compile
-2.7 s instead of 5.2 s on the project's machine) at the same run speed and with the same results
-to the last bits we measured (``benchmarks/RESULTS.md``). Importing ptauv as a library changes no
-XLA flag.
+:func:`use_fast_compile_flags` before anything is compiled: it adds to ``XLA_FLAGS`` (each
+unless that flag is already there) ``--xla_cpu_use_fusion_emitters=false`` — XLA's older CPU
+loop emitter compiles the closed loop about twice as fast (Case 1 cold compile 2.7 s instead of
+5.2 s on the project's machine) at the same run speed and with the same results to the last
+bits we measured — and ``--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=``
+:data:`SMALL_LOOP_BYTES`: XLA's CPU runtime then compiles each such ``while`` loop (the RK4
+stages, the steps between logs, the logging loop) into one kernel instead of running it as one
+dispatched kernel per fusion (~200 per RK4 step), which made a single Case 1 run 2.5× faster
+(11.0 → 4.4 µs per step) with η equal to 5.6e-17 m (``benchmarks/RESULTS.md``). Loops holding a
+custom call (LAPACK's ``eigh`` behind the thruster allocator) are left as they are by XLA.
+Importing ptauv as a library changes no XLA flag; call :func:`use_fast_compile_flags` before
+JAX computes anything to get the command's speed.
 """
 
 from __future__ import annotations
@@ -66,7 +72,14 @@ def enable_compilation_cache(path: str | Path | None = None) -> Path | None:
     return target
 
 
-FAST_COMPILE_FLAGS = ("--xla_cpu_use_fusion_emitters=false",)
+SMALL_LOOP_BYTES = 1_000_000
+"""``xla_cpu_small_while_loop_byte_threshold``: a loop whose body moves fewer bytes (XLA's cost
+estimate, once per iteration) is compiled into one kernel (see the module docstring): a single
+run's loops and a batch's of up to ~64 runs; larger batches keep one kernel per fusion."""
+
+FAST_COMPILE_FLAGS = ("--xla_cpu_use_fusion_emitters=false",
+                      "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold="
+                      f"{SMALL_LOOP_BYTES}")
 """XLA flags :func:`use_fast_compile_flags` adds (see the module docstring)."""
 
 
