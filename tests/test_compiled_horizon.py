@@ -1,7 +1,8 @@
 """Compiled horizons (issue 23): ``run()`` and metrics-only ``run_batch()`` compile the loop
 for a horizon rounded up to a power-of-two log count and take only the run's own steps, so
 runs of one structure share a program, and every result equals the exact horizon's bit for
-bit (``docs/decisions.md``, "Compiled horizons")."""
+bit — the online metrics' float sums to an ulp (``METRICS_RTOL``; ``docs/decisions.md``,
+"Compiled horizons")."""
 
 import dataclasses
 
@@ -18,11 +19,27 @@ def _pd():
     return ptauv.Scenario(controller=ptauv.ComputedTorquePD(), observer=ptauv.NoObserver())
 
 
+METRICS_RTOL = 1e-13
+"""The online metrics' float sums: where XLA compiles a loop into one kernel
+(``ptauv.jax_config.SMALL_LOOP_BYTES``) its code is generated per program, and the two programs
+round a sum differently by an ulp (6.6e-16 relative, the PD preset, measured 2026-12-21);
+trajectories, final states, failures and every integer stay bit for bit."""
+
+
 def _same(a, b):
-    la, lb = jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)
+    la, lb = jax.tree_util.tree_leaves(a._replace(metrics=None)), \
+        jax.tree_util.tree_leaves(b._replace(metrics=None))
     assert len(la) == len(lb) and len(la) > 0
     for x, y in zip(la, lb):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    ma, mb = jax.tree_util.tree_leaves(a.metrics), jax.tree_util.tree_leaves(b.metrics)
+    assert len(ma) == len(mb)
+    for x, y in zip(ma, mb):
+        x, y = np.asarray(x), np.asarray(y)
+        if np.issubdtype(x.dtype, np.floating):
+            np.testing.assert_allclose(x, y, rtol=METRICS_RTOL, atol=0)
+        else:
+            np.testing.assert_array_equal(x, y)
 
 
 def test_compiled_config_rounds_the_log_count_up_to_a_power_of_two():

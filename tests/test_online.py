@@ -118,8 +118,13 @@ def test_metrics_only_run_equals_logged_run_and_single_equals_batch():
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b)[0])
         else:  # jit vs jit∘vmap: the same arithmetic compiled twice, equal to rounding
             np.testing.assert_allclose(np.asarray(a), np.asarray(b)[0], rtol=1e-12, atol=1e-15)
-        # with and without trajectories: the same metrics bit for bit
-        np.testing.assert_array_equal(np.asarray(b), np.asarray(c))
+        # with and without trajectories: the same metrics (integers bit for bit; float sums to
+        # an ulp: a batch of one compiles its loops into one kernel per program,
+        # ptauv.jax_config.SMALL_LOOP_BYTES; 2.2e-16 relative, measured 2026-12-21)
+        if np.issubdtype(np.asarray(b).dtype, np.integer):
+            np.testing.assert_array_equal(np.asarray(b), np.asarray(c))
+        else:
+            np.testing.assert_allclose(np.asarray(b), np.asarray(c), rtol=1e-13, atol=0)
     np.testing.assert_array_equal(np.asarray(bare.final.eta), np.asarray(logged.final.eta))
     assert np.asarray(bare.metrics.max_tc).dtype == np.float64
 
