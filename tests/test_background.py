@@ -108,18 +108,59 @@ def test_the_number_of_helpers(monkeypatch):
             background.workers_from_env(1)
 
 
-def test_a_bad_setting_is_refused_before_anything_is_written(tmp_path, monkeypatch):
+@pytest.mark.parametrize("figures", ["png,svg", "none"])
+def test_a_bad_setting_is_refused_before_anything_is_written(tmp_path, monkeypatch, figures):
     monkeypatch.setenv("PTAUV_BACKGROUND", "many")
     out = tmp_path / "out"
-    r = CliRunner().invoke(app, ["run", "case1_ic1_tc15", "--t-final", "1", "--out", str(out)])
+    r = CliRunner().invoke(app, ["run", "case1_ic1_tc15", "--t-final", "1", "--out", str(out),
+                                 "--figures", figures])
     assert r.exit_code == 2, r.output
     assert "PTAUV_BACKGROUND = 'many'" in r.output and "Traceback" not in r.output
     assert not out.exists()
 
 
-@pytest.mark.slow
 def test_a_helper_imports_no_jax():
-    code = ("import sys\nfrom ptauv.background import _warm\n_warm(set())\n"
-            "print('jax' in sys.modules, 'matplotlib' in sys.modules)")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert r.stdout.split() == ["False", "True"]
+    with background.background(1):
+        pool = background._POOL.get()
+        assert pool is not None
+        assert pool._exec.submit(background._imported, "matplotlib").result() is True
+        assert pool._exec.submit(background._imported, "jax").result() is False
+
+
+def test_what_a_dead_helper_lost_is_done_here(tmp_path):
+    from _bg_helper import die_unless_in
+
+    first, second = tmp_path / "first.txt", tmp_path / "second.txt"
+    with background.background(1):
+        background.call(die_unless_in, os.getpid(), str(first))  # kills the helper
+        background.wait()  # the pool is broken: the lost call ran here
+        assert first.read_text() == "here"
+        background.call(Path.write_text, second, "then here")  # and the rest too
+        assert second.read_text() == "then here"
+
+
+def test_no_helpers_where_processes_cannot_start(tmp_path, monkeypatch):
+    def refuse(workers: int) -> None:
+        raise OSError("no /dev/shm")
+
+    monkeypatch.setattr(background, "_Pool", refuse)
+    with background.background(2):
+        assert background._POOL.get() is None
+        background.call(Path.write_text, tmp_path / "x.txt", "in-process")
+        assert (tmp_path / "x.txt").read_text() == "in-process"
+
+
+@pytest.mark.slow
+def test_the_command_with_a_helper_end_to_end(tmp_path):
+    """``python -m ptauv.cli run`` with one helper (spawned from the command's own main
+    module) and the command's fast exit: exit 0, both figures, provenance listing them."""
+    out = tmp_path / "run"
+    env = {**os.environ, "PTAUV_BACKGROUND": "1"}
+    r = subprocess.run([sys.executable, "-m", "ptauv.cli", "run", "case1_ic1_tc15", "--t-final",
+                        "1", "--figures", "png", "--out", str(out)], capture_output=True,
+                       text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    for fig in ("case1_ic1_tc15_errors.png", "case1_ic1_tc15_control.png"):
+        assert (out / "figures" / fig).stat().st_size > 10_000
+        assert f"figures/{fig}" in (out / "provenance.json").read_text()
+    assert "Traceback" not in r.stderr

@@ -72,15 +72,16 @@ def _cores() -> set[int]:
         return set(range(os.cpu_count() or 1))
 
 
-def _warm(cores: set[int]) -> int:
-    """A helper's start: every core the command could use (not the one it pins itself to
-    later), and the imports and matplotlib's first mathtext parse done before work arrives."""
-    with contextlib.suppress(AttributeError, OSError):
-        os.sched_setaffinity(0, cores)
+def _warm(cores: set[int]) -> None:
+    """A helper's start (its pool's initializer): every core the command could use (not the
+    one it pins itself to later), and the imports and matplotlib's first mathtext parse done
+    before work arrives."""
     import atexit
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the command's to handle
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setaffinity(0, cores)
     import netCDF4  # noqa: F401
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -92,11 +93,16 @@ def _warm(cores: set[int]) -> int:
     # at the pool's end, skip the interpreter's teardown of matplotlib, xarray and pandas
     # (~0.4 s the command would wait for): the helper has nothing left to flush
     atexit.register(os._exit, 0)
-
     fig = Figure(figsize=(1, 1))
     fig.text(0.5, 0.5, r"$\theta_e$ [rad]")
     FigureCanvasAgg(fig).draw()  # the fonts and the mathtext parser, built once
-    return os.getpid()
+
+
+def _imported(name: str) -> bool:
+    """Whether module ``name`` is imported in this process (asked of a helper by the tests)."""
+    import sys
+
+    return name in sys.modules
 
 
 def _resolve(module: str, qualname: str) -> Any:
@@ -108,21 +114,48 @@ def _resolve(module: str, qualname: str) -> Any:
 
 def _invoke(module: str, qualname: str, args: tuple, kwargs: dict) -> Any:
     """In a helper: the undecorated function ``module.qualname`` called with the arguments."""
-    fn = _resolve(module, qualname)
-    return getattr(fn, "__wrapped__", fn)(*args, **kwargs)
+    return _unwrapped(_resolve(module, qualname))(*args, **kwargs)
+
+
+def _unwrapped(fn: Callable[..., Any]) -> Callable[..., Any]:
+    return getattr(fn, "__wrapped__", fn)
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while helpers are started: the disposition survives their ``exec``, so
+    a Ctrl-C during their start-up (before :func:`_warm`) reaches the command only."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 class _Pool:
-    """The helper processes of one :func:`background` block, and what was sent to them."""
+    """The helper processes of one :func:`background` block, and what was sent to them
+    (kept with each future, so what a dead helper lost is run here instead)."""
 
     def __init__(self, workers: int) -> None:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        self._exec = ProcessPoolExecutor(max_workers=workers,
-                                         mp_context=multiprocessing.get_context("spawn"))
-        cores = _cores()
-        self._futures = [self._exec.submit(_warm, cores) for _ in range(workers)]
+        with _sigint_ignored():
+            self._exec = ProcessPoolExecutor(max_workers=workers,
+                                             mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=_warm, initargs=(_cores(),))
+            # start every helper now (one is spawned per submit while none is idle), so their
+            # imports overlap the command's
+            for _ in range(workers):
+                self._exec.submit(os.getpid)
+        self._futures: list[tuple[Any, Callable[..., Any], tuple, dict]] = []
+        self.broken = False
 
     def submit(self, fn: Callable[..., Any], args: tuple, kwargs: dict) -> None:
         module, name = getattr(fn, "__module__", None), getattr(fn, "__qualname__", "")
@@ -133,16 +166,43 @@ class _Pool:
         if not found:  # (a lambda, a closure, a bound method: a helper cannot import it)
             raise TypeError(f"ptauv.background.call: {fn!r} is not a function a helper process "
                             "can import (module-level, or a class's plain function)")
-        self._futures.append(self._exec.submit(_invoke, module, name, args, kwargs))
+        if not self.broken:
+            from concurrent.futures.process import BrokenProcessPool
+
+            try:
+                future = self._exec.submit(_invoke, module, name, args, kwargs)
+            except (BrokenProcessPool, RuntimeError):  # a helper died: the rest runs here
+                self.broken = True
+            else:
+                self._futures.append((future, fn, args, kwargs))
+                return
+        _unwrapped(fn)(*args, **kwargs)
+
+    def settle(self, cancel: bool = False) -> BaseException | None:
+        """Wait for everything submitted (``cancel``: drop what has not started); a call a
+        dead helper lost is run here. Returns the first error, after all have ended."""
+        from concurrent.futures.process import BrokenProcessPool
+
+        items, self._futures = self._futures, []
+        if cancel:
+            items = [it for it in items if not it[0].cancel()]
+        first: BaseException | None = None
+        for future, fn, args, kwargs in items:
+            exc = future.exception()
+            if isinstance(exc, BrokenProcessPool) and not cancel:
+                self.broken = True
+                try:
+                    _unwrapped(fn)(*args, **kwargs)
+                    exc = None
+                except Exception as err:  # noqa: BLE001  (reported as the call's own error)
+                    exc = err
+            if exc is not None and first is None:
+                first = exc
+        return first
 
     def wait(self) -> None:
         """Wait for everything submitted; raise the first error (after all have ended)."""
-        futures, self._futures = self._futures, []
-        first: BaseException | None = None
-        for f in futures:
-            exc = f.exception()
-            if exc is not None and first is None:
-                first = exc
+        first = self.settle()
         if first is not None:
             raise first
 
@@ -152,31 +212,50 @@ class _Pool:
         self._exec.shutdown(wait=True, cancel_futures=cancel)
 
 
+def _start(workers: int) -> _Pool | None:
+    """A pool of ``workers`` helpers, or None where processes cannot be started here (no
+    working semaphores, no ``/dev/shm``: the figures are then drawn in this process)."""
+    try:
+        return _Pool(workers)
+    except (OSError, NotImplementedError, ImportError):
+        return None
+
+
 @contextlib.contextmanager
 def background(workers: int) -> Iterator[None]:
-    """Run the figure and file calls of the block in ``workers`` helper processes (0: in this
-    process; nothing is started). Leaving the block waits for all of them; the first error
-    of theirs is raised there, unless the block itself raised (its exception goes on)."""
-    if workers <= 0:
+    """Run the figure and file calls of the block in ``workers`` helper processes (0, or where
+    no process can be started: in this process). Leaving the block waits for all of them; the
+    first error of theirs is raised there, unless the block itself raised (its exception goes
+    on; on Ctrl-C what has not started is dropped)."""
+    pool = _start(workers) if workers > 0 else None
+    if pool is None:
         yield
         return
-    pool = _Pool(workers)
     token = _POOL.set(pool)
     cancel = False
     try:
         yield
+        pool.wait()
     except KeyboardInterrupt:
         cancel = True
         raise
     except BaseException:
-        with contextlib.suppress(Exception):
-            pool.wait()  # what was submitted is still written (a diverged run's figures)
+        pool.settle()  # what was submitted is still written (a diverged run's figures)
         raise
-    else:
-        pool.wait()
     finally:
         _POOL.reset(token)
+        if cancel:
+            pool.settle(cancel=True)
         pool.close(cancel)
+
+
+def settle() -> None:
+    """Wait for the calls sent to helper processes so far, errors dropped, what has not
+    started cancelled (none outside :func:`background`): for a command's error path, before
+    its output directory's lock is released (``ptauv.outputs.output_dir``)."""
+    pool = _POOL.get()
+    if pool is not None:
+        pool.settle(cancel=True)
 
 
 def wait() -> None:

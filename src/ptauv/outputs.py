@@ -237,9 +237,17 @@ def open_dir(out: Path, command: str, *, overwrite: bool = False, resume: bool =
 
 @contextlib.contextmanager
 def output_dir(out: Path, command: str, **kw: object) -> Iterator[Path]:
-    """:func:`open_dir` as a context: the lock is released when the block ends."""
+    """:func:`open_dir` as a context: the lock is released when the block ends — after the
+    files helper processes write (:mod:`ptauv.background`) are written: on an error, what they
+    are writing is finished and what has not started is dropped."""
+    from . import background
+
     path = open_dir(out, command, **kw)  # type: ignore[arg-type]
     try:
         yield path
+        background.wait()
+    except BaseException:
+        background.settle()
+        raise
     finally:
         release(path)

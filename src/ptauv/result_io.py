@@ -1,7 +1,7 @@
 """Result Datasets as arrays and files, without JAX: :func:`series` (a run's variable as a
 (time, component) array), NetCDF (:func:`to_netcdf`, :func:`load`) and CSV (:func:`to_csv`,
 :func:`write_csv`). The Dataset's layout is :mod:`ptauv.sim.results`'; these functions only read
-it, so processes that plot or write results (``ptauv.plots.background``) need no JAX.
+it, so processes that plot or write results (:mod:`ptauv.background`) need no JAX.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ def main() -> None:
 
 def leave(code: int | str | None) -> None:
     """End the process with ``code`` as ``sys.exit`` would, but without the interpreter's
-    teardown of every module (0.4–0.5 s after a command that ran JAX, ~15 % of a short
+    teardown of every module (0.4–0.5 s after a command that ran JAX, a fifth of a short
     ``ptauv run``; ``benchmarks/RESULTS.md``): the exit handlers (``atexit``: JAX's, logging's,
     multiprocessing's) run first, then the standard streams are flushed and the process exits.
     Falls back to ``sys.exit`` when another non-daemon thread is still alive (the interpreter
@@ -55,8 +55,8 @@ def leave(code: int | str | None) -> None:
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
-        except Exception:  # noqa: BLE001  (a closed pipe: nothing more can be said)
-            pass
+        except Exception:  # noqa: BLE001  (a closed pipe: as Python's own exit, status 120)
+            status = status or 120
     os._exit(status)
 
 

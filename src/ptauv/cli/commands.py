@@ -89,7 +89,8 @@ def run(scenario: Annotated[str, typer.Argument(help="preset name or TOML scenar
             help="figure formats: png,svg | png | svg | none")] = "png,svg",
         allow_plugins: AllowPluginsOpt = False, plugin: PluginOpt = None) -> None:
     """Simulate one scenario: results (NetCDF, CSV), metrics.json, figures, provenance.json."""
-    with guard(out, helpers=0 if figures == "none" else 1), consent(allow_plugins, plugin):
+    with guard(out, helpers=1 if figures in ("png,svg", "png", "svg") else 0), \
+            consent(allow_plugins, plugin):
         from rich.markup import escape
 
         from ..outputs import check_dir, output_dir

@@ -94,9 +94,10 @@ def guard(out: Path | None, jax: bool = True, helpers: int = 0) -> Iterator[None
         from ..background import background, workers_from_env
 
         try:
-            n = workers_from_env(helpers) if helpers else 0
+            n = workers_from_env(helpers)  # (checks PTAUV_BACKGROUND for every command)
         except ValueError as exc:
             fail(str(exc))
+        n = n if helpers else 0
         with background(n):
             if jax:
                 setup_jax()
