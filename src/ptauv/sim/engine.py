@@ -325,8 +325,7 @@ def run(scn: Scenario, cfg: SimConfig | None = None, metrics: online.MetricInput
     runs; the forward program is the same). The program is compiled for the horizon
     :func:`compiled_config` gives (its steps beyond ``cfg.t_final`` are not taken and its logs
     are cut to ``cfg``'s instants: the results are those of ``cfg`` bit for bit, the online
-    metrics' float sums to an ulp where XLA compiles the loops into one kernel), so runs of
-    one structure whose horizons round to the same one share a compiled program."""
+    metrics' float sums to an ulp), so runs whose horizons round alike share a program."""
     cfg = cfg or SimConfig()
     traced = _traced(scn, metrics)
     precision.check_untraced(traced, cfg)
