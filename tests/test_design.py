@@ -209,7 +209,7 @@ def test_fast_compile_flags_only_before_xla_starts():
         print(a, b, flags)
         """)
     assert out == ("True False --xla_cpu_use_fusion_emitters=false --xla_backend_extra_options="
-                   "xla_cpu_small_while_loop_byte_threshold=1000000")
+                   "xla_cpu_small_while_loop_byte_threshold=100000")
     kept = _python("""
         import os
         os.environ["XLA_FLAGS"] = ("--xla_cpu_use_fusion_emitters=true "

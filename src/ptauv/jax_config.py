@@ -72,10 +72,12 @@ def enable_compilation_cache(path: str | Path | None = None) -> Path | None:
     return target
 
 
-SMALL_LOOP_BYTES = 1_000_000
+SMALL_LOOP_BYTES = 100_000
 """``xla_cpu_small_while_loop_byte_threshold``: a loop whose body moves fewer bytes (XLA's cost
 estimate, once per iteration) is compiled into one kernel (see the module docstring): a single
-run's loops and a batch's of up to ~64 runs; larger batches keep one kernel per fusion."""
+run's loops (the innermost of a batch of a few runs); batches of 32 runs and more, and most
+gradient programs, keep one kernel per fusion (one kernel for them compiled in up to twice the
+time, ``benchmarks/RESULTS.md``)."""
 
 FAST_COMPILE_FLAGS = ("--xla_cpu_use_fusion_emitters=false",
                       "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold="
