@@ -76,6 +76,25 @@ def count_hlo(hlo: str) -> dict[str, Any]:
     return best or {"body": None, "fusions": 0, "kernels": 0, "ops": {}}
 
 
+def loops_in_one_kernel(hlo: str) -> tuple[int, int]:
+    """(while loops XLA runs kernel by kernel, while loops compiled into one kernel inside an
+    ``xla_cpu_small_call``: ``ptauv.jax_config.SMALL_LOOP_BYTES``) of an optimised HLO text.
+    :func:`count_hlo`'s counts describe the former only."""
+    comps = _computations(hlo)
+    inside = {c for lines in comps.values() for line in lines if "xla_cpu_small_call" in line
+              for c in re.findall(r"to_apply=%([\w.\-]+)", line)}
+    todo = list(inside)
+    while todo:  # every computation a small call reaches
+        for line in comps.get(todo.pop(), []):
+            for c in re.findall(r"%([\w.\-]+)", line):
+                if c in comps and c not in inside:
+                    inside.add(c)
+                    todo.append(c)
+    n_out = sum(" while(" in ln for c, lines in comps.items() if c not in inside for ln in lines)
+    n_in = sum(" while(" in ln for c in inside for ln in comps[c])
+    return n_out, n_in
+
+
 def count_kernels(scn: Any, cfg: Any) -> dict[str, Any]:
     """Kernel counts of the compiled single run of ``scn`` under ``cfg``."""
     from ptauv.sim.engine import run_compiled as _run_single
@@ -91,7 +110,8 @@ def main() -> None:
         spec = load_scenario(name).with_config(t_final=30.0)
         c = count_kernels(spec.scenario, spec.config)
         print(f"{name}: {c['fusions']} fusions, {c['kernels']} kernels per RK4 step "
-              f"({', '.join(f'{k} {v}' for k, v in sorted(c['ops'].items()))})")
+              f"({', '.join(f'{k} {v}' for k, v in sorted(c['ops'].items()))}) with XLA_FLAGS "
+              f"as given; one-kernel loops with the command's flags: see loops_in_one_kernel")
 
 
 if __name__ == "__main__":

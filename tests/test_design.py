@@ -352,34 +352,15 @@ def test_public_names_are_listed():
         assert hasattr(sim, n), n
 
 
-def _loops_outside_small_calls(hlo: str) -> tuple[int, int]:
-    """(while loops XLA runs kernel by kernel, while loops compiled into one kernel inside an
-    ``xla_cpu_small_call``) of an optimised HLO module's text."""
-    import re
+def _loops_in_one_kernel(hlo: str) -> tuple[int, int]:
+    """``benchmarks/kernels.py``'s ``loops_in_one_kernel`` (the one HLO reader)."""
+    import importlib.util
 
-    comps: dict[str, list[str]] = {}
-    cur = None
-    for line in hlo.splitlines():
-        m = re.match(r"^(?:ENTRY )?%?([\w.\-]+) .*\{$", line)
-        if m and not line.startswith(" "):
-            cur = m.group(1)
-            comps[cur] = []
-        elif line.startswith("}"):
-            cur = None
-        elif cur:
-            comps[cur].append(line)
-    inside = {c for lines in comps.values() for line in lines if "xla_cpu_small_call" in line
-              for c in re.findall(r"to_apply=%([\w.\-]+)", line)}
-    todo = list(inside)
-    while todo:  # every computation a small call reaches
-        for line in comps.get(todo.pop(), []):
-            for c in re.findall(r"%([\w.\-]+)", line):
-                if c in comps and c not in inside:
-                    inside.add(c)
-                    todo.append(c)
-    n_out = sum(" while(" in ln for c, lines in comps.items() if c not in inside for ln in lines)
-    n_in = sum(" while(" in ln for c in inside for ln in comps[c])
-    return n_out, n_in
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "kernels.py"
+    spec = importlib.util.spec_from_file_location("_ptauv_bench_kernels", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.loops_in_one_kernel(hlo)
 
 
 @pytest.mark.slow
@@ -395,10 +376,10 @@ def test_a_single_runs_loops_compile_into_single_kernels():
 
     cfg = ptauv.SimConfig(t_final=2.0)
     single = run_compiled.lower(ptauv.Scenario(), cfg).compile().as_text()
-    assert _loops_outside_small_calls(single) == (0, 3)
+    assert _loops_in_one_kernel(single) == (0, 3)
     n = 256
     batch = ptauv.stack([ptauv.Scenario()] * n)
     axes = (0,) * len(jax.tree_util.tree_leaves(batch))
     big = _run_batch.lower(batch, cfg, None, False, axes, n, False, fast=None).compile().as_text()
-    n_out, n_in = _loops_outside_small_calls(big)
+    n_out, n_in = _loops_in_one_kernel(big)
     assert n_out >= 2 and n_in == 0
