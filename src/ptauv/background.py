@@ -249,13 +249,13 @@ def background(workers: int) -> Iterator[None]:
         pool.close(cancel)
 
 
-def settle() -> None:
-    """Wait for the calls sent to helper processes so far, errors dropped, what has not
-    started cancelled (none outside :func:`background`): for a command's error path, before
-    its output directory's lock is released (``ptauv.outputs.output_dir``)."""
+def settle(cancel: bool = False) -> None:
+    """Wait for the calls sent to helper processes so far, errors dropped (``cancel``: what
+    has not started is dropped; none outside :func:`background`): for a command's error path,
+    before its output directory's lock is released (``ptauv.outputs.output_dir``)."""
     pool = _POOL.get()
     if pool is not None:
-        pool.settle(cancel=True)
+        pool.settle(cancel=cancel)
 
 
 def wait() -> None:

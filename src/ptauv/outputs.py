@@ -238,14 +238,17 @@ def open_dir(out: Path, command: str, *, overwrite: bool = False, resume: bool =
 @contextlib.contextmanager
 def output_dir(out: Path, command: str, **kw: object) -> Iterator[Path]:
     """:func:`open_dir` as a context: the lock is released when the block ends — after the
-    files helper processes write (:mod:`ptauv.background`) are written: on an error, what they
-    are writing is finished and what has not started is dropped."""
+    files helper processes write (:mod:`ptauv.background`) are written (on an error too, their
+    errors then dropped; on Ctrl-C what has not started is dropped)."""
     from . import background
 
     path = open_dir(out, command, **kw)  # type: ignore[arg-type]
     try:
         yield path
         background.wait()
+    except KeyboardInterrupt:
+        background.settle(cancel=True)
+        raise
     except BaseException:
         background.settle()
         raise
