@@ -164,12 +164,12 @@ def main() -> None:
               f"{steps / el:,.0f} steps/s (first call incl. compile {first:.2f} s)")
 
     if args.case1:
-        from kernels import count_kernels
+        from kernels import count_kernels, describe
 
         scn1 = ptauv.Scenario()  # the paper's Case 1 (SMC + oracle observer + paper aux)
         cfg1 = ptauv.SimConfig(t_final=30.0, log_interval=0.01)
         k = count_kernels(scn1, cfg1)
-        print(f"Case 1 loop: {k['fusions']} fusions ({k['kernels']} kernels) per RK4 step")
+        print(f"Case 1 loop: {describe(k)}")
         jax.block_until_ready(run_raw(scn1, cfg1))
         el = _timeit(lambda: jax.block_until_ready(run_raw(scn1, cfg1)), repeat=5)
         us = el / cfg1.n_steps * 1e6

@@ -79,7 +79,7 @@ def count_hlo(hlo: str) -> dict[str, Any]:
 def loops_in_one_kernel(hlo: str) -> tuple[int, int]:
     """(while loops XLA runs kernel by kernel, while loops compiled into one kernel inside an
     ``xla_cpu_small_call``: ``ptauv.jax_config.SMALL_LOOP_BYTES``) of an optimised HLO text.
-    :func:`count_hlo`'s counts describe the former only."""
+    :func:`count_hlo` counts the fusions of either kind of loop."""
     comps = _computations(hlo)
     inside = {c for lines in comps.values() for line in lines if "xla_cpu_small_call" in line
               for c in re.findall(r"to_apply=%([\w.\-]+)", line)}
@@ -96,10 +96,21 @@ def loops_in_one_kernel(hlo: str) -> tuple[int, int]:
 
 
 def count_kernels(scn: Any, cfg: Any) -> dict[str, Any]:
-    """Kernel counts of the compiled single run of ``scn`` under ``cfg``."""
+    """Kernel counts of the compiled single run of ``scn`` under ``cfg`` (:func:`count_hlo`),
+    with ``"loops"``: :func:`loops_in_one_kernel`'s (kernel by kernel, in one kernel)."""
     from ptauv.sim.engine import run_compiled as _run_single
 
-    return count_hlo(_run_single.lower(scn, cfg).compile().as_text())
+    hlo = _run_single.lower(scn, cfg).compile().as_text()
+    return {**count_hlo(hlo), "loops": loops_in_one_kernel(hlo)}
+
+
+def describe(c: dict[str, Any]) -> str:
+    """One line of :func:`count_kernels`' result: the fusions per RK4 step are dispatched one by
+    one only where the loops run kernel by kernel; inside a one-kernel loop they are its parts."""
+    by_kernel, whole = c["loops"]
+    how = ("each dispatched" if not whole else "inside one-kernel loops" if not by_kernel
+           else f"{whole} of {whole + by_kernel} loops in one kernel")
+    return f"{c['fusions']} fusions ({c['kernels']} kernels) per RK4 step, {how}"
 
 
 def main() -> None:
@@ -109,9 +120,8 @@ def main() -> None:
     for name in sys.argv[1:] or ["case1_ic1_tc15", "case2_ic1_tc15"]:
         spec = load_scenario(name).with_config(t_final=30.0)
         c = count_kernels(spec.scenario, spec.config)
-        print(f"{name}: {c['fusions']} fusions, {c['kernels']} kernels per RK4 step "
-              f"({', '.join(f'{k} {v}' for k, v in sorted(c['ops'].items()))}) with XLA_FLAGS "
-              f"as given; one-kernel loops with the command's flags: see loops_in_one_kernel")
+        print(f"{name}: {describe(c)} "
+              f"({', '.join(f'{k} {v}' for k, v in sorted(c['ops'].items()))})")
 
 
 if __name__ == "__main__":
