@@ -11,7 +11,6 @@ Dataset.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from functools import partial, wraps
 from typing import Any
@@ -27,10 +26,11 @@ from ..control.discrete import DiscreteState
 from ..integrate import rk4_step
 from ..model import trig
 from ..pytrees import ensure_registered
-from . import blocking, online, precision
+from . import blocking, online, precision, run_axis
 from .blocking import batch_axes
-from .config import FLOAT32_MAX_STEPS, SimConfig
+from .config import SimConfig
 from .dynamics import closed_loop, initial_state, measured, true_measurement
+from .horizon import MIN_COMPILED_LOGS, compiled_config  # noqa: F401 (API)
 from .sampled import discrete_controller
 from .scenario import Scenario
 from .state import FAIL_NONE, FAIL_NONFINITE, FAIL_PITCH, Carry, SimResult
@@ -39,7 +39,7 @@ from .state import FAIL_NONE, FAIL_NONFINITE, FAIL_PITCH, Carry, SimResult
 def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None = None,
                   keep_logs: bool = True, axes: tuple[int | None, ...] | None = None,
                   size: int | None = None, remat: bool = False, n_live: Any = None,
-                  fast: bool | None = None) -> SimResult:
+                  fast: bool | None = None, minor: bool = False) -> SimResult:
     """Simulate one scenario, or a batch: the pure function behind :func:`run` and
     :func:`run_batch`, for use inside your own ``jax.jit`` / ``jax.grad`` (the tuner and the
     falsifier differentiate through it). ``cfg``, ``keep_logs``, ``axes``, ``size`` and
@@ -75,6 +75,8 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     taken, and so every result, are those of ``cfg`` with ``t_final = n_live·dt``.
 
     ``fast`` (static): a batch's form (:func:`ptauv.sim.blocking.fast_form`; None: from ``size``).
+    ``minor`` (static): a fast-form batch of a continuous loop without sensors or currents
+    carries its state as ``(state, runs)`` between logs (:mod:`ptauv.sim.run_axis`).
     """
     ensure_registered()  # (blocks defined before JAX: see ptauv.pytrees)
     if precision.reduced(cfg):
@@ -167,6 +169,10 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         return ravel_pytree(initial_state(s_))[0]
 
     advance = per_run(advance_one, None, 0, 0, 0, 0)
+    minor = (minor and batched and fast and not sampled and one.sensors is None
+             and one.current is None and run_axis.available())
+    if minor:
+        advance = run_axis.rk4_advance(rhs, tdef, leaves, axes, size, dt)
     logged_at = per_run(logged_one, None, 0, 0, 0, 0)
     has_sensors = one.sensors is not None
     sample = per_run(sample_one, 0, 0, None, 0)
@@ -190,8 +196,8 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         if has_sensors and not sampled:  # sampled: c.meas is already this step's sample
             meas = sample(scn, c.meas, c.X, c.k, c.vc)
         xn = advance(scn, c.k, c.X, c.hold, c.vc, meas)
-        all_finite = jnp.isfinite(jnp.max(jnp.abs(xn), axis=-1))  # NaN and inf propagate
-        ok = all_finite & (jnp.abs(xn[..., pitch]) < pitch_lim)  # η leads the flat state
+        all_finite = jnp.isfinite(jnp.max(jnp.abs(xn), axis=0 if minor else -1))  # NaN, inf
+        ok = all_finite & (jnp.abs(xn[pitch] if minor else xn[..., pitch]) < pitch_lim)  # η 1st
         # the steps after the horizon (last outer pass) change nothing; with a compiled horizon
         # every step taken is live (n_live is a whole number of passes; the cond skips the rest)
         live = c.k < n_steps if n_live is None else True
@@ -199,9 +205,9 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         code = jnp.where(fresh_fail, jnp.where(all_finite, FAIL_PITCH, FAIL_NONFINITE), c.code)
         k_fail = jnp.where(fresh_fail, c.k + 1, c.k_fail)
         keep_run = (code == FAIL_NONE) & live
-        keep = keep_run[..., None]
+        keep = keep_run[None] if minor else keep_run[..., None]
         x = jnp.where(keep, xn, c.X)
-        x_bad = jnp.where(fresh_fail[..., None], xn, c.X_bad)
+        x_bad = jnp.where(fresh_fail[None] if minor else fresh_fail[..., None], xn, c.X_bad)
         vc = c.vc
         if has_current and one.current.varies:  # exact discrete update, held over the stages
             vc = jnp.where(keep, next_current(scn, c.vc, c.k), c.vc)
@@ -218,8 +224,9 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
         return Carry(c.k + 1, x, hold, code, k_fail, x_bad, vc, meas), None
 
     def steps(c: Carry) -> Carry:
-        return jax.lax.scan(jax.checkpoint(step) if remat else step, c, None,
-                            length=cfg.log_every)[0]
+        t = (lambda c_: c_._replace(X=c_.X.T, X_bad=c_.X_bad.T)) if minor else (lambda c_: c_)
+        return t(jax.lax.scan(jax.checkpoint(step) if remat else step, t(c), None,
+                              length=cfg.log_every)[0])
 
     def outer(state: tuple, _: None) -> tuple[tuple, dict[str, Array]]:
         c, acc = state
@@ -269,32 +276,6 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     return SimResult(logs, final, carry.code, carry.k_fail, i_fail, acc)
 
 
-MIN_COMPILED_LOGS = 256
-"""The fewest log instants a compiled single-run program has (:func:`compiled_config`)."""
-
-
-def compiled_config(cfg: SimConfig) -> SimConfig:
-    """The horizon :func:`run` compiles for ``cfg``: the log count rounded up to a power of two
-    (at least :data:`MIN_COMPILED_LOGS`), so runs of one structure whose horizons differ share a
-    program (the suite's and a user's compilation cache serve them). Returns ``cfg`` itself
-    when it is already such a horizon, and when it logs every step (``log_interval == dt``:
-    the one-step inner loop compiles differently inside the conditional and the results would
-    move by an ulp, measured). Its passes beyond the run's horizon take no step (see
-    ``n_live`` in :func:`simulate_pure`); what they cost is one logged evaluation each, at most
-    as many as the run has logs, and the logs' memory at most doubles."""
-    if cfg.log_every == 1:  # a one-step inner loop fuses differently inside the cond
-        return cfg  # (results would move by an ulp, measured); the pad would cost most here
-    n_logs = cfg.n_steps // cfg.log_every + 1
-    want = max(MIN_COMPILED_LOGS, 1 << (n_logs - 1).bit_length())
-    t_final = (want - 1) * cfg.log_every * cfg.dt
-    if want == n_logs or t_final > 1e6:  # (SimConfig's largest horizon)
-        return cfg
-    if precision.reduced(cfg) and (want - 1) * cfg.log_every > FLOAT32_MAX_STEPS:
-        return cfg
-    big = dataclasses.replace(cfg, t_final=t_final)
-    return big if big.n_steps == (want - 1) * cfg.log_every else cfg
-
-
 def _traced(*trees: Any) -> bool:
     """Whether any leaf is a JAX tracer (``run`` called under ``jit``, ``grad``, ``vmap``):
     then the exact horizon is compiled (the host-side cut cannot see traced values, and a
@@ -312,7 +293,8 @@ def _cut(logs: Any, n: int, axis: int) -> Any:
 run_compiled = jax.jit(simulate_pure, static_argnums=(1, 3, 6))
 """``jax.jit`` of :func:`simulate_pure` for one run (arguments as it; what :func:`run` calls)."""
 
-_run_batch = jax.jit(simulate_pure, static_argnums=(1, 3, 4, 5, 6), static_argnames=("fast",))
+_run_batch = jax.jit(simulate_pure, static_argnums=(1, 3, 4, 5, 6),
+                     static_argnames=("fast", "minor"))
 
 
 def run(scn: Scenario, cfg: SimConfig | None = None, metrics: online.MetricInputs | None = None,
@@ -379,6 +361,7 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
     compiled = compiled_config(cfg)
     big = cfg if logs or traced else compiled  # logs: exact
     fast = blocking.fast_form(size, compiled.n_steps)  # logged or not: one form
+    minor = fast and run_axis.available()  # (decided here, outside any trace)
     per_block = blocking.block_runs(cfg) if block is None else int(block)
 
     def one(b: Scenario, m: Any) -> SimResult:  # one compiled call (the whole batch's axes)
@@ -389,10 +372,10 @@ def run_batch(batch: Scenario, cfg: SimConfig | None = None,
         with precision.loop_precision(cfg):
             if big is cfg:
                 res = _run_batch(packed, cfg, m, bool(logs), tuple(axes), n, bool(remat),
-                                 fast=fast)
+                                 fast=fast, minor=minor)
             else:
                 res = _run_batch(packed, big, m, False, tuple(axes), n, bool(remat),
-                                 jnp.asarray(cfg.n_steps, dtype=int), fast=fast)
+                                 jnp.asarray(cfg.n_steps, dtype=int), fast=fast, minor=minor)
         return precision.widen(res, cfg)
 
     if not traced and 0 < per_block < size:
