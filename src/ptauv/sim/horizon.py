@@ -14,14 +14,15 @@ MIN_COMPILED_LOGS = 256
 
 
 def compiled_config(cfg: SimConfig) -> SimConfig:
-    """The horizon :func:`ptauv.sim.engine.run` compiles for ``cfg``: the log count rounded up to a power of two
-    (at least :data:`MIN_COMPILED_LOGS`), so runs of one structure whose horizons differ share a
-    program (the suite's and a user's compilation cache serve them). Returns ``cfg`` itself
-    when it is already such a horizon, and when it logs every step (``log_interval == dt``:
-    the one-step inner loop compiles differently inside the conditional and the results would
-    move by an ulp, measured). Its passes beyond the run's horizon take no step (see
-    ``n_live`` in :func:`ptauv.sim.engine.simulate_pure`); what they cost is one logged evaluation each, at most
-    as many as the run has logs, and the logs' memory at most doubles."""
+    """The horizon :func:`ptauv.sim.engine.run` compiles for ``cfg``: the log count rounded up
+    to a power of two (at least :data:`MIN_COMPILED_LOGS`), so runs of one structure whose
+    horizons differ share a program (the suite's and a user's compilation cache serve them).
+    Returns ``cfg`` itself when it is already such a horizon, and when it logs every step
+    (``log_interval == dt``: the one-step inner loop compiles differently inside the
+    conditional and the results would move by an ulp, measured). Its passes beyond the run's
+    horizon take no step (see ``n_live`` in :func:`ptauv.sim.engine.simulate_pure`); what they
+    cost is one logged evaluation each, at most as many as the run has logs, and the logs'
+    memory at most doubles."""
     if cfg.log_every == 1:  # a one-step inner loop fuses differently inside the cond
         return cfg  # (results would move by an ulp, measured); the pad would cost most here
     n_logs = cfg.n_steps // cfg.log_every + 1

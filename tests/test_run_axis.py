@@ -1,0 +1,110 @@
+"""Batching with the run axis last (ptauv.sim.run_axis, issue 23): the replaced batching rules
+give what ``vmap`` gives, and a batch in that form gives what the run-major form gives."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from ptauv import Scenario, SimConfig
+from ptauv.blocks import stack
+from ptauv.sim import blocking, engine, run_axis
+from ptauv.sim.online import metric_inputs
+
+
+def _mixed(s, v, w, m):
+    """Per run: a scalar s, vectors v and w, a 2×5 matrix m; every replaced rule, with batched
+    and unbatched operands of several ranks."""
+    a = jnp.stack([s * 2.0, jnp.float64(0.5), s - v[0], v[1] * s, jnp.sin(s)])
+    b = a * v + w / a - jnp.arange(5.0)
+    c = jnp.concatenate([b, jnp.where(b > 0.3, b, -b), jnp.ones(3)])
+    d = jax.lax.cond(s == s, lambda u, z: jnp.abs(u) * z, lambda u, z: u - z, b, s)
+    e = jnp.where(s > 0.5, m, m * a)  # a scalar `which` with matrix cases
+    f = jnp.maximum(e, v) + jnp.sum(b) * m - jnp.stack([v, w])
+    return c * s, d, e, f, jnp.stack([jnp.sum(b), s])
+
+
+def test_the_rules_apply_here_and_equal_vmap_exactly():
+    assert run_axis.available()  # the jax this project is tested with
+    rng = np.random.default_rng(3)
+    n = 9
+    s, v, w, m = rng.random(n), rng.random((n, 5)), rng.random((n, 5)), rng.random((n, 2, 5))
+    want = jax.vmap(_mixed)(s, v, w, m)
+    with run_axis.run_axis_last():
+        got = jax.vmap(_mixed, in_axes=(0, 1, 1, 2), out_axes=-1)(s, v.T, w.T,
+                                                                  np.moveaxis(m, 0, -1))
+        # shared (unbatched) operands too
+        half = jax.vmap(_mixed, in_axes=(0, None, 1, None), out_axes=-1)(s, v[0], w.T, m[0])
+    for a, b in zip(want, got):
+        np.testing.assert_array_equal(np.asarray(a), np.moveaxis(np.asarray(b), -1, 0))
+    ref = jax.vmap(_mixed, in_axes=(0, None, 0, None))(s, v[0], w, m[0])
+    for a, b in zip(ref, half):
+        np.testing.assert_array_equal(np.asarray(a), np.moveaxis(np.asarray(b), -1, 0))
+    # the context restores JAX's own rules
+    from jax._src.interpreters import batching
+    from jax._src.lax import lax
+
+    assert batching.fancy_primitive_batchers[lax.stack_p] is not run_axis._STATE["rules"][
+        lax.stack_p]
+
+
+def test_switched_off_by_the_environment(monkeypatch):
+    monkeypatch.setenv("PTAUV_RUN_AXIS_LAST", "0")
+    assert not run_axis.available()
+    with run_axis.run_axis_last():  # a no-op then
+        out = jax.vmap(lambda x: jnp.stack([x, 2 * x]))(jnp.arange(3.0))
+    assert out.shape == (3, 2)
+
+
+def _batch(n: int):
+    """n Case 1 runs around IC1; run 1 starts at 69° pitch and stops at the 60° limit."""
+    scn = Scenario()
+    rng = np.random.default_rng(1)
+    eta0 = np.asarray(stack([scn] * n).eta0) + rng.uniform(-0.2, 0.2, (n, 5))
+    eta0[1, 3] = 1.2
+    return (dataclasses.replace(stack([scn] * n), eta0=eta0),
+            metric_inputs([scn] * n, (0.01, 0.01, 0.01, 0.005, 0.005)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("logs", [False, True])
+def test_a_batch_with_the_run_axis_last_equals_the_run_major_form(monkeypatch, logs):
+    """The fast form of a small batch (forced): results to rounding, integers and failures
+    exact; and its compiled loop holds a fraction of the run-major form's transposes."""
+    monkeypatch.setattr(blocking, "SMALL_RUN_STEPS", 0)
+    batch, mi = _batch(6)
+    cfg = SimConfig(t_final=1.0, log_interval=0.05, pitch_limit_deg=60.0)
+    last = engine.run_batch(batch, cfg, mi, logs=logs)
+    monkeypatch.setitem(run_axis._STATE, "ok", False)  # JAX's own rules: the run-major form
+    major = engine.run_batch(batch, cfg, mi, logs=logs)
+    assert int(np.asarray(last.fail_code)[1]) != 0  # the pitch failure is detected
+    for (path, a), b in zip(jax.tree_util.tree_leaves_with_path(last),
+                            jax.tree_util.tree_leaves(major)):
+        a, b = np.asarray(a), np.asarray(b)
+        if a.dtype.kind in "iub":
+            np.testing.assert_array_equal(a, b, err_msg=jax.tree_util.keystr(path))
+        else:  # an ulp or two of each value's own size (the observer's states are ~6)
+            finite = np.abs(b[np.isfinite(b)])
+            scale = finite.max() if finite.size else 0.0
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13 * max(scale, 1e-300),
+                                       err_msg=jax.tree_util.keystr(path))
+
+
+@pytest.mark.slow
+def test_the_run_axis_last_form_removes_the_transposed_reads(monkeypatch):
+    monkeypatch.setattr(blocking, "SMALL_RUN_STEPS", 0)
+    batch, mi = _batch(4)
+    cfg = SimConfig(t_final=1.0, log_interval=0.05)
+    leaves = jax.tree_util.tree_leaves(batch)
+    big = engine.compiled_config(cfg)
+
+    def count(minor: bool) -> int:
+        text = engine._run_batch.lower(batch, big, mi, False, (0,) * len(leaves), 4, False,
+                                       jnp.asarray(cfg.n_steps), fast=True,
+                                       minor=minor).compile().as_text()
+        return text.count("transpose(")
+
+    last, major = count(True), count(False)
+    assert last < major / 2, (last, major)
