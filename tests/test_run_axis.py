@@ -28,6 +28,8 @@ def _mixed(s, v, w, m):
 
 def test_the_rules_apply_here_and_equal_vmap_exactly():
     assert run_axis.available()  # the jax this project is tested with
+    m = run_axis._internals()
+    assert run_axis._probe(m, run_axis._rules(m))  # what an untested jax version runs
     rng = np.random.default_rng(3)
     n = 9
     s, v, w, m = rng.random(n), rng.random((n, 5)), rng.random((n, 5)), rng.random((n, 2, 5))

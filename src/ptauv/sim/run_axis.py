@@ -18,8 +18,9 @@ read contiguous rows. Results agree with the run-major program to rounding (Case
 
 The rules replaced are JAX internals (``jax._src.interpreters.batching``). :func:`available`
 checks, once per process, that this JAX has them with the signatures written for (jax 0.10)
-and that a probe function batched under the new rules equals its ordinary ``vmap`` exactly;
-anywhere else the simulator keeps the ordinary form (slower, same results to rounding).
+and, on a JAX version the test suite has not checked (:data:`TESTED_JAX`), that a probe
+function batched under the new rules equals its ordinary ``vmap`` exactly; anywhere else the
+simulator keeps the ordinary form (slower, same results to rounding).
 ``PTAUV_RUN_AXIS_LAST=0`` switches it off.
 """
 
@@ -35,6 +36,10 @@ from typing import Any
 import numpy as np
 
 _STATE: dict[str, Any] = {}
+
+TESTED_JAX = frozenset({"0.10.2"})
+"""JAX versions whose batching internals ``tests/test_run_axis.py`` checks these rules against
+(there :func:`available` trusts them; any other version runs the probe first, ~0.7 s)."""
 
 
 def _internals() -> dict[str, Any] | None:
@@ -170,7 +175,7 @@ def _swapped(m: dict[str, Any], rules: dict[Any, Any]) -> Iterator[None]:
 
 
 def _probe(m: dict[str, Any], rules: dict[Any, Any]) -> bool:
-    """The new rules give exactly what ``vmap`` gives on a function using each of them."""
+    """The new rules give what ``vmap`` gives (to rounding) on a function using each of them."""
     import jax
     import jax.numpy as jnp
 
@@ -183,12 +188,14 @@ def _probe(m: dict[str, Any], rules: dict[Any, Any]) -> bool:
 
     rng = np.random.default_rng(7)
     s, v, w = rng.random(6), rng.random((6, 5)), rng.random((6, 5))
-    with jax.ensure_compile_time_eval():  # (eagerly, also when asked inside a trace)
-        want = jax.vmap(f)(s, v, w)
-        with _swapped(m, rules):
-            got = jax.vmap(f, in_axes=(0, 1, 1), out_axes=-1)(s, v.T, w.T)
-    return all(np.array_equal(np.asarray(a), np.moveaxis(np.asarray(b), -1, 0))
-               for a, b in zip(want, got))
+    with jax.ensure_compile_time_eval():  # (also when asked inside a trace)
+        want = jax.jit(jax.vmap(f))(s, v, w)
+        with _swapped(m, rules):  # traced (so batched) under the new rules, then compiled
+            got = jax.jit(jax.vmap(f, in_axes=(0, 1, 1), out_axes=-1))(s, v.T, w.T)
+    # compiled: the two programs may contract multiply-adds differently (an ulp); a wrong
+    # axis would be off by far more
+    return all(np.allclose(np.asarray(a), np.moveaxis(np.asarray(b), -1, 0), rtol=1e-12,
+                           atol=1e-12) for a, b in zip(want, got))
 
 
 def available() -> bool:
@@ -201,8 +208,11 @@ def available() -> bool:
         ok = False
         if m is not None:
             try:
+                import jax
+
                 rules = _rules(m)
-                ok = _probe(m, rules)
+                # the jax versions the test suite checks these rules on skip the probe (0.7 s)
+                ok = jax.__version__ in TESTED_JAX or _probe(m, rules)
             except Exception:  # noqa: BLE001 - any failure: keep JAX's own rules
                 ok = False
         _STATE["ok"] = ok
