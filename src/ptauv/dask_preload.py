@@ -8,7 +8,7 @@ from typing import Any
 
 from .jax_config import use_fast_compile_flags
 
-use_fast_compile_flags()  # XLA reads its flags once, when the backend starts: before any JAX
+use_fast_compile_flags(study=True)  # (the study commands'; XLA reads them once, at its start)
 
 import ptauv  # noqa: E402,F401  (float64 on, as in the client)
 

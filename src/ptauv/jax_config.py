@@ -79,16 +79,33 @@ run's loops (the innermost of a batch of a few runs); batches of 32 runs and mor
 gradient programs, keep one kernel per fusion (one kernel for them compiled in up to twice the
 time, ``benchmarks/RESULTS.md``)."""
 
-FAST_COMPILE_FLAGS = ("--xla_cpu_use_fusion_emitters=false",
-                      "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold="
-                      f"{SMALL_LOOP_BYTES}")
-"""XLA flags :func:`use_fast_compile_flags` adds (see the module docstring)."""
+STUDY_LOOP_BYTES = 1_000_000_000
+"""The threshold of the study commands (``ptauv sweep``, ``ptauv compare``) and of ``ptauv
+worker``: every loop without a custom call becomes one kernel, a sweep chunk's too. The
+example sweep (1,000 runs × 30 s, two workers, warm cache) took 29.6–30.5 s instead of
+37.6–42.6 s, its first run (compiling) 52.2 instead of 53.7 s (``benchmarks/RESULTS.md``);
+the tuner's and falsifier's gradient programs, which compile up to twice as long as one
+kernel, keep :data:`SMALL_LOOP_BYTES`."""
 
 
-def use_fast_compile_flags() -> bool:
-    """Add :data:`FAST_COMPILE_FLAGS` to ``XLA_FLAGS`` for this process and the processes it
-    starts (sweep workers). Returns whether the flags apply: not when ``PTAUV_XLA_DEFAULTS=1``,
-    and not when XLA has already started in this process (its flags are read once, at start)."""
+def fast_compile_flags(study: bool = False) -> tuple[str, ...]:
+    """The XLA flags :func:`use_fast_compile_flags` adds (``study``: the study commands')."""
+    loop = STUDY_LOOP_BYTES if study else SMALL_LOOP_BYTES
+    return ("--xla_cpu_use_fusion_emitters=false",
+            f"--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold={loop}")
+
+
+FAST_COMPILE_FLAGS = fast_compile_flags()
+"""XLA flags :func:`use_fast_compile_flags` adds by default (see the module docstring)."""
+
+
+def use_fast_compile_flags(study: bool = False) -> bool:
+    """Add :func:`fast_compile_flags` to ``XLA_FLAGS`` for this process and the processes it
+    starts (sweep workers); ``study=True``: the study commands' (:data:`STUDY_LOOP_BYTES`).
+    A flag already in ``XLA_FLAGS`` is kept (so workers started from a process inherit its
+    choice and compute as it does). Returns whether the flags apply: not when
+    ``PTAUV_XLA_DEFAULTS=1``, and not when XLA has already started in this process (its flags
+    are read once, at start)."""
     if os.environ.get("PTAUV_XLA_DEFAULTS", "").strip() == "1":
         return False
     try:
@@ -99,7 +116,7 @@ def use_fast_compile_flags() -> bool:
     except ImportError:  # pragma: no cover - private module moved: be conservative
         return False
     current = os.environ.get("XLA_FLAGS", "")
-    extra = [f for f in FAST_COMPILE_FLAGS if f.split("=")[0] not in current]
+    extra = [f for f in fast_compile_flags(study) if f.split("=")[0] not in current]
     if extra:
         os.environ["XLA_FLAGS"] = " ".join([current, *extra]).strip()
     return True

@@ -42,8 +42,9 @@ def _main(debug: Annotated[bool, typer.Option(
     pin_blas_kernels()  # before NumPy loads OpenBLAS: the same kernels on every AVX2 CPU
 
 
-def setup_jax() -> None:
-    """The command's JAX settings, before anything compiles: the fast compiler flags and the
+def setup_jax(study: bool = False) -> None:
+    """The command's JAX settings, before anything compiles: the fast compiler flags (``study``:
+    the study commands', :data:`ptauv.jax_config.STUDY_LOOP_BYTES`) and the
     persistent compilation cache (``docs/api.md``), and xarray's lazy Dask probe
     (:mod:`ptauv.dask_probe`). Called on entering :func:`guard` (every
     command that computes), not by the app's callback, so ``ptauv COMMAND --help`` does not
@@ -51,7 +52,7 @@ def setup_jax() -> None:
     from .. import dask_probe
     from ..jax_config import enable_compilation_cache, use_fast_compile_flags
 
-    use_fast_compile_flags()
+    use_fast_compile_flags(study)
     enable_compilation_cache()
     dask_probe.install()  # xarray's Dask-array check without importing dask.array (~1 s)
 
@@ -82,14 +83,16 @@ def _anticipated() -> tuple[type[BaseException], ...]:
 
 
 @contextlib.contextmanager
-def guard(out: Path | None, jax: bool = True, helpers: int = 0) -> Iterator[None]:
+def guard(out: Path | None, jax: bool = True, helpers: int = 0,
+          study: bool = False) -> Iterator[None]:
     """Map anticipated input errors to exit 2 and anything unexpected to exit 3 (traceback
     saved), so no traceback reaches a user. Sets up JAX first (:func:`setup_jax`), unless
     ``jax=False`` (a command that computes nothing in JAX and must not pay its import).
     ``helpers``: start that many helper processes first (fewer or none as
     ``PTAUV_BACKGROUND`` says, :func:`ptauv.background.workers_from_env`), which draw the
     block's figures and write its result files while it computes; the block ends when they
-    have finished, and an error of theirs is handled as the block's own."""
+    have finished, and an error of theirs is handled as the block's own. ``study``: the study
+    commands' compiler flags (:func:`setup_jax`)."""
     try:
         from ..background import background, workers_from_env
 
@@ -100,7 +103,7 @@ def guard(out: Path | None, jax: bool = True, helpers: int = 0) -> Iterator[None
         n = n if helpers else 0
         with background(n):
             if jax:
-                setup_jax()
+                setup_jax(study)
             yield
     except typer.Exit:
         raise

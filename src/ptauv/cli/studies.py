@@ -39,7 +39,7 @@ def sweep_cmd(
     plugin: PluginOpt = None,
 ) -> None:
     """Monte Carlo sweep: chunked vmapped batches on Dask, resumable Parquet results, summary."""
-    with guard(out), consent(allow_plugins, plugin):
+    with guard(out, study=True), consent(allow_plugins, plugin):
         from ..outputs import check_dir, human
         from ..sweep import load_sweep, run_one, run_sweep
         from ..sweep.driver import plan
@@ -93,7 +93,7 @@ def compare_cmd(
     plugin: PluginOpt = None,
 ) -> None:
     """Compare controllers over scenarios (Monte Carlo optional): table, ranking, figures."""
-    with guard(out), consent(allow_plugins, plugin):
+    with guard(out, study=True), consent(allow_plugins, plugin):
         from ..compare import load_compare, plan, run_compare
         from ..outputs import check_dir, human
 
@@ -183,7 +183,7 @@ def worker_cmd(
     import subprocess
     import sys
 
-    setup_jax()  # the XLA flags go into this process's environment, inherited by the workers
+    setup_jax(study=True)  # the study commands' XLA flags, in the environment the workers inherit
     cmd = [sys.executable, "-m", "distributed.cli.dask_worker", scheduler, "--nthreads", "1",
            "--nworkers", str(nworkers), "--preload", "ptauv.dask_preload", "--no-dashboard"]
     say("starting: " + " ".join(cmd[2:]))
