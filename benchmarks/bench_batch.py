@@ -36,11 +36,14 @@ def main() -> None:
                     help="runs per block (run_batch's block; default the library's, 0: none)")
     ap.add_argument("--xla-defaults", action="store_true",
                     help="XLA's default flags, not the ptauv command's (use_fast_compile_flags)")
+    ap.add_argument("--study", action="store_true",
+                    help="the study commands' flags (ptauv sweep / compare / worker: every loop "
+                         "one kernel)")
     args = ap.parse_args()
-    if not args.xla_defaults:  # what the ptauv command (and a sweep's workers) run with
+    if not args.xla_defaults:  # what the ptauv command (--study: a sweep's workers) runs with
         from ptauv.jax_config import use_fast_compile_flags
 
-        use_fast_compile_flags()
+        use_fast_compile_flags(study=args.study)
 
     import jax
     import numpy as np
@@ -74,6 +77,7 @@ def main() -> None:
     us = best / (n * cfg.n_steps) * 1e6
     what = "logged" if args.logged else "metrics only" + (", shared leaves" if args.share else "")
     what += "" if args.block is None else f", block {args.block}"
+    what += ", study flags" if args.study else ""
     line = (f"ptauv {ptauv.__version__} ({ptauv.__file__}): Case 1 batch {n} x "
             f"{args.horizon:g} s, {what}, {args.precision}: {us:.3f} us per run-step "
             f"(first call {first:.2f} s)")

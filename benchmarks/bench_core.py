@@ -185,12 +185,16 @@ def main() -> None:
         for n in (128, 1024):  # each in its own process (bench_batch.py): in one process a
             # program's figure moved by ±10 % with what had run before it (RESULTS.md)
             for label, flags in (("logged", ["--logged"]), ("metrics only", []),
-                                 ("metrics only, shared leaves", ["--share"])):
+                                 ("metrics only, shared leaves", ["--share"]),
+                                 ("metrics only, a sweep worker's flags", ["--study"])):
+                # (--study: its own flags, not this process's, which the child would inherit)
+                env = ({k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+                       if "--study" in flags else None)
                 for prec in args.precisions.split(","):  # float64 and float32 side by side
                     r = subprocess.run([sys.executable, os.path.join(here, "bench_batch.py"),
                                         "--n", str(n), "--horizon", str(args.batch_horizon),
                                         "--precision", prec, "--repeat", "2", *flags],
-                                       capture_output=True, text=True, check=True)
+                                       capture_output=True, text=True, check=True, env=env)
                     us = float(r.stdout.split(" us per run-step")[0].rsplit(" ", 1)[-1])
                     rate = 1e6 / us
                     ratio = "" if c_us is None else f" = {rate * c_us * 1e-6:.2f}x the C's steps/s"

@@ -218,6 +218,15 @@ def test_fast_compile_flags_only_before_xla_starts():
         print(use_fast_compile_flags(), os.environ["XLA_FLAGS"])
         """)
     assert kept == "True --xla_cpu_use_fusion_emitters=true --xla_backend_extra_options=foo=1"
+    study = _python("""
+        import os
+        os.environ.pop("XLA_FLAGS", None)
+        os.environ.pop("PTAUV_XLA_DEFAULTS", None)
+        from ptauv.jax_config import use_fast_compile_flags
+        print(use_fast_compile_flags(study=True), os.environ["XLA_FLAGS"])
+        """)
+    assert study == ("True --xla_cpu_use_fusion_emitters=false --xla_backend_extra_options="
+                     "xla_cpu_small_while_loop_byte_threshold=1000000000")
     off = _python("""
         import os
         os.environ.pop("XLA_FLAGS", None)

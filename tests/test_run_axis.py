@@ -110,3 +110,17 @@ def test_the_run_axis_last_form_removes_the_transposed_reads(monkeypatch):
 
     last, major = count(True), count(False)
     assert last < major / 2, (last, major)
+
+
+def test_workers_must_share_the_choice(monkeypatch):
+    """A worker that traces batches run-major computes other last bits: the environment a
+    sweep compares between client and workers holds the choice."""
+    from ptauv.jax_config import EnvironmentMismatch, check_environment, environment
+
+    monkeypatch.delenv("PTAUV_RUN_AXIS_LAST", raising=False)
+    mine = environment()
+    monkeypatch.setenv("PTAUV_RUN_AXIS_LAST", "0")
+    theirs = environment()
+    assert mine["run_axis_last"] and not theirs["run_axis_last"]
+    with pytest.raises(EnvironmentMismatch, match="run_axis_last"):
+        check_environment(mine, theirs, "worker w")

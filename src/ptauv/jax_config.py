@@ -159,14 +159,16 @@ class EnvironmentMismatch(RuntimeError):
     differs and how to start a matching worker)."""
 
 
-RESULT_KEYS = ("ptauv", "jax", "jaxlib", "XLA_FLAGS", "OPENBLAS_CORETYPE", "x64", "cpu_features")
+RESULT_KEYS = ("ptauv", "jax", "jaxlib", "XLA_FLAGS", "OPENBLAS_CORETYPE", "x64", "cpu_features",
+               "run_axis_last")
 """The parts of :func:`environment` that change results (compared between client and workers)."""
 
 
 def environment() -> dict[str, object]:
     """The environment this process computes in: ptauv, JAX and jaxlib versions, ``XLA_FLAGS``
     as this process set it (XLA reads it once, when its backend starts), ``OPENBLAS_CORETYPE``
-    (the LAPACK kernels, :mod:`ptauv.blas_kernels`), float64 mode, the CPU
+    (the LAPACK kernels, :mod:`ptauv.blas_kernels`), float64 mode, whether batches are traced
+    with the run axis last (``PTAUV_RUN_AXIS_LAST``, :mod:`ptauv.sim.run_axis`), the CPU
     features XLA's CPU compiler may target (as NumPy detects them) and the machine."""
     import platform
 
@@ -182,6 +184,7 @@ def environment() -> dict[str, object]:
             "XLA_FLAGS": " ".join(sorted(os.environ.get("XLA_FLAGS", "").split())),
             "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", ""),
             "x64": bool(jax.config.read("jax_enable_x64")),
+            "run_axis_last": os.environ.get("PTAUV_RUN_AXIS_LAST", "1").strip() != "0",
             "cpu_features": sorted(k for k, v in feats.items() if v),
             "machine": platform.machine(), "host": platform.node()}
 
