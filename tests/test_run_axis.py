@@ -124,3 +124,38 @@ def test_workers_must_share_the_choice(monkeypatch):
     assert mine["run_axis_last"] and not theirs["run_axis_last"]
     with pytest.raises(EnvironmentMismatch, match="run_axis_last"):
         check_environment(mine, theirs, "worker w")
+
+
+def test_overlapping_contexts_in_two_threads_restore_jaxs_rules():
+    """The first thread in saves JAX's rules, the last one out restores them, whatever the
+    order in which they leave."""
+    import threading
+
+    from jax._src.interpreters import batching
+    from jax._src.lax import lax
+
+    assert run_axis.available()
+    before = batching.fancy_primitive_batchers[lax.stack_p]
+    a_in, b_in, a_out = threading.Event(), threading.Event(), threading.Event()
+    seen = []
+
+    def first():
+        with run_axis.run_axis_last():
+            a_in.set()
+            b_in.wait(10)
+        a_out.set()
+
+    def second():
+        a_in.wait(10)
+        with run_axis.run_axis_last():
+            b_in.set()
+            a_out.wait(10)  # the first thread leaves while this one is inside
+            seen.append(batching.fancy_primitive_batchers[lax.stack_p] is not before)
+
+    ts = [threading.Thread(target=first), threading.Thread(target=second)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join(20)
+    assert seen == [True]  # still swapped for the thread inside
+    assert batching.fancy_primitive_batchers[lax.stack_p] is before

@@ -2,12 +2,13 @@
 
 Under ``jax.vmap`` JAX puts the run axis first wherever two operands disagree on where it is
 (``broadcast_batcher``, ``concatenate``, ``select_n``, ``stack`` with an unbatched operand,
-``cond``), while its ``stack`` rule puts it last. The closed loop builds most 5-vectors by
-stacking per-run scalars, so a batch's program mixes component-major (``[5, runs]``) and
-run-major (``[runs, 5]``) arrays, and XLA's CPU kernels read one of them with a stride wherever
-they meet: 57 % of a float64 Case 1 batch's time, 70 % in float32, was spent in kernels that
-read a transposed operand (``benchmarks/profile_kernels.py``; ``benchmarks/RESULTS.md``, issue
-23, tenth and eleventh parts).
+``cond``), while its ``stack`` rule puts it last when every operand is batched alike. The
+closed loop builds most 5-vectors by stacking per-run scalars, so a batch's program mixes
+component-major (``[5, runs]``) and run-major (``[runs, 5]``) arrays, and XLA's CPU kernels
+read one of them with a stride wherever they meet: 57 % of a float64 Case 1 batch's time, 70 %
+in float32, was spent in kernels that read a transposed operand
+(``benchmarks/profile_kernels.py``; ``benchmarks/RESULTS.md``, issue 23, tenth and eleventh
+parts).
 
 :func:`run_axis_last` swaps those five batching rules, while a batch's closed loop is traced,
 for rules that put the run axis last instead (the semantics of each operation are unchanged:
@@ -30,6 +31,7 @@ import contextlib
 import functools
 import inspect
 import os
+import threading
 from collections.abc import Iterator
 from typing import Any
 
@@ -142,7 +144,8 @@ def _rules(m: dict[str, Any]) -> dict[Any, Any]:
     def cond(axis_data: Any, args: Any, dims: Any, *, branches: Any, **params: Any) -> Any:
         index, *ops = args
         index_dim, *op_dims = dims
-        if index_dim is not None or "branches_platforms" in params:  # JAX's own rule
+        if (index_dim is not None or "branches_platforms" in params
+                or any(b.effects for b in branches)):  # JAX's own rule (and its effect checks)
             return original_cond(axis_data, args, dims, branches=branches, **params)
         batched = [d is not None for d in op_dims]
         outs = [batching.batch_jaxpr(j, axis_data, batched, False)[1] for j in branches]
@@ -163,15 +166,30 @@ def _rules(m: dict[str, Any]) -> dict[Any, Any]:
     return rules
 
 
+_LOCK = threading.RLock()
+_DEPTH = [0]
+_SAVED: dict[Any, Any] = {}
+
+
 @contextlib.contextmanager
 def _swapped(m: dict[str, Any], rules: dict[Any, Any]) -> Iterator[None]:
+    """The rules swapped in for as long as any thread is inside (a depth count under a lock:
+    JAX's own rules are saved by the first to enter and restored by the last to leave)."""
     table = m["table"]
-    saved = {p: table[p] for p in rules}
-    table.update(rules)
+    with _LOCK:
+        if _DEPTH[0] == 0:
+            _SAVED.clear()
+            _SAVED.update({p: table[p] for p in rules})
+            table.update(rules)
+        _DEPTH[0] += 1
     try:
         yield
     finally:
-        table.update(saved)
+        with _LOCK:
+            _DEPTH[0] -= 1
+            if _DEPTH[0] == 0:
+                table.update(_SAVED)
+                _SAVED.clear()
 
 
 def _probe(m: dict[str, Any], rules: dict[Any, Any]) -> bool:
@@ -224,9 +242,11 @@ def available() -> bool:
 @contextlib.contextmanager
 def run_axis_last() -> Iterator[None]:
     """While tracing inside this context, ``vmap`` keeps the run axis last where operands
-    disagree (see the module docstring). Outside :func:`available` a no-op. Not thread-safe:
-    the rules are process-wide while the context is open (the simulator traces one program at
-    a time)."""
+    disagree (see the module docstring). Outside :func:`available` a no-op. The rules are
+    process-wide while any thread is inside (a vmap traced meanwhile by another thread keeps
+    the run axis last too: the same values, another layout); they are restored when the last
+    thread leaves. Conditionals with effects (callbacks, ``debug.print``), a batched index or
+    platform branches keep JAX's own rule. Not for ``shard_map``'s varying-axis checks."""
     if not available():
         yield
         return
