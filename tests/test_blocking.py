@@ -5,24 +5,11 @@ import dataclasses
 import jax
 import numpy as np
 import pytest
+from helpers import case1_batch
 
-from ptauv import Scenario, SimConfig
-from ptauv.blocks import stack
+from ptauv import SimConfig
 from ptauv.sim import blocking, engine
 from ptauv.sim.engine import run_batch
-from ptauv.sim.online import metric_inputs
-
-TOL = (0.01, 0.01, 0.01, 0.005, 0.005)
-
-
-def _batch(n: int):
-    """n Case 1 runs around IC1 (seed 0); run 2 starts at 69° pitch and stops at the limit."""
-    scn = Scenario()
-    rng = np.random.default_rng(0)
-    eta0 = np.asarray(stack([scn] * n).eta0) + rng.uniform(-0.2, 0.2, (n, 5))
-    eta0[2, 3] = 1.2
-    batch = dataclasses.replace(stack([scn] * n), eta0=eta0)
-    return batch, metric_inputs([scn] * n, TOL)
 
 
 def _runs(tree, sel):
@@ -42,7 +29,7 @@ def test_a_blocked_batch_is_its_blocks_run_alone(logs):
     """11 runs in blocks of 4 (the last padded): every run's result is, bit for bit, the one it
     has in a batch of its own block's runs (the same compiled program), and (metrics only)
     equal to the unsplit batch's up to the rounding of the metrics' small reductions."""
-    batch, mi = _batch(11)
+    batch, mi = case1_batch(11)
     blocked = run_batch(batch, CFG, mi, logs=logs, block=4)
     assert list(np.asarray(blocked.fail_code)) == [0, 0, 2] + [0] * 8  # a pitch failure too
     for a in _leaves(blocked):
@@ -74,7 +61,7 @@ def test_blocks_share_one_program_and_the_default_block(monkeypatch):
     """Batches of 9 and 13 runs in blocks of at most 5 (2 and 3 blocks of 5) compile one
     program; the default block depends on the precision and is 0 off the CPU; a bad block or a
     leaf without the run axis is refused; the split itself."""
-    batch, mi = _batch(13)
+    batch, mi = case1_batch(13)
     cfg = SimConfig(t_final=0.4, log_interval=0.04)  # a program no other test compiles
     before = engine._run_batch._cache_size()
     run_batch(_runs(batch, np.arange(9)), cfg, _runs(mi, np.arange(9)), logs=False, block=5)
@@ -112,7 +99,7 @@ def test_blocks_share_one_program_and_the_default_block(monkeypatch):
 def test_shared_leaves_and_float32_in_blocks(kind):
     """share=True takes the whole batch's pattern of shared leaves for every block (one
     program), and a float32 batch splits as a float64 one: each equals its unsplit batch."""
-    batch, mi = _batch(7)
+    batch, mi = case1_batch(7)
     cfg = CFG if kind == "shared leaves" else dataclasses.replace(CFG, precision="float32")
     kw = {"share": kind == "shared leaves"}
     blocked = run_batch(batch, cfg, mi, logs=False, block=3, **kw)
@@ -138,7 +125,7 @@ def test_the_whole_batch_chooses_the_form(monkeypatch):
         raise Stop
 
     monkeypatch.setattr(engine, "_run_batch", spy)
-    batch, mi = _batch(11)
+    batch, mi = case1_batch(11)
     cfg = SimConfig(t_final=0.59, log_interval=0.118)  # compiled for 255 × 118 steps
     n = engine.compiled_config(cfg).n_steps
     assert 4 * n <= blocking.SMALL_RUN_STEPS < 11 * n

@@ -1,17 +1,14 @@
 """Batching with the run axis last (ptauv.sim.run_axis, issue 23): the replaced batching rules
 give what ``vmap`` gives, and a batch in that form gives what the run-major form gives."""
 
-import dataclasses
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import case1_batch
 
-from ptauv import Scenario, SimConfig
-from ptauv.blocks import stack
+from ptauv import SimConfig
 from ptauv.sim import blocking, engine, run_axis
-from ptauv.sim.online import metric_inputs
 
 
 def _mixed(s, v, w, m):
@@ -60,28 +57,18 @@ def test_switched_off_by_the_environment(monkeypatch):
     assert out.shape == (3, 2)
 
 
-def _batch(n: int):
-    """n Case 1 runs around IC1; run 1 starts at 69° pitch and stops at the 60° limit."""
-    scn = Scenario()
-    rng = np.random.default_rng(1)
-    eta0 = np.asarray(stack([scn] * n).eta0) + rng.uniform(-0.2, 0.2, (n, 5))
-    eta0[1, 3] = 1.2
-    return (dataclasses.replace(stack([scn] * n), eta0=eta0),
-            metric_inputs([scn] * n, (0.01, 0.01, 0.01, 0.005, 0.005)))
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("logs", [False, True])
 def test_a_batch_with_the_run_axis_last_equals_the_run_major_form(monkeypatch, logs):
     """The fast form of a small batch (forced): results to rounding, integers and failures
     exact; and its compiled loop holds a fraction of the run-major form's transposes."""
     monkeypatch.setattr(blocking, "SMALL_RUN_STEPS", 0)
-    batch, mi = _batch(6)
+    batch, mi = case1_batch(6)
     cfg = SimConfig(t_final=1.0, log_interval=0.05, pitch_limit_deg=60.0)
     last = engine.run_batch(batch, cfg, mi, logs=logs)
     monkeypatch.setitem(run_axis._STATE, "ok", False)  # JAX's own rules: the run-major form
     major = engine.run_batch(batch, cfg, mi, logs=logs)
-    assert int(np.asarray(last.fail_code)[1]) != 0  # the pitch failure is detected
+    assert int(np.asarray(last.fail_code)[2]) != 0  # the pitch failure is detected
     for (path, a), b in zip(jax.tree_util.tree_leaves_with_path(last),
                             jax.tree_util.tree_leaves(major)):
         a, b = np.asarray(a), np.asarray(b)
@@ -97,7 +84,7 @@ def test_a_batch_with_the_run_axis_last_equals_the_run_major_form(monkeypatch, l
 @pytest.mark.slow
 def test_the_run_axis_last_form_removes_the_transposed_reads(monkeypatch):
     monkeypatch.setattr(blocking, "SMALL_RUN_STEPS", 0)
-    batch, mi = _batch(4)
+    batch, mi = case1_batch(4)
     cfg = SimConfig(t_final=1.0, log_interval=0.05)
     leaves = jax.tree_util.tree_leaves(batch)
     big = engine.compiled_config(cfg)

@@ -223,7 +223,7 @@ def available() -> bool:
         return False
     if "ok" not in _STATE:
         m = _internals()
-        ok = False
+        ok, rules = False, None
         if m is not None:
             try:
                 import jax
