@@ -82,7 +82,7 @@ time, ``benchmarks/RESULTS.md``)."""
 STUDY_LOOP_BYTES = 1_000_000_000
 """The threshold of the study commands (``ptauv sweep``, ``ptauv compare``) and of ``ptauv
 worker``: every loop without a custom call becomes one kernel, a sweep chunk's too. The
-example sweep (1,000 runs × 30 s, two workers, warm cache) took 29.6–30.5 s instead of
+example sweep (1,000 runs × 30 s, two workers, warm cache) took 29.6–31.3 s instead of
 37.6–42.6 s, its first run (compiling) 52.2 instead of 53.7 s (``benchmarks/RESULTS.md``);
 the tuner's and falsifier's gradient programs, which compile up to twice as long as one
 kernel, keep :data:`SMALL_LOOP_BYTES`."""
