@@ -195,10 +195,50 @@ def test_float64_sin_cos_polynomial_error_against_numpy():
     np.testing.assert_array_equal(one, np.asarray(jax.jit(jax.vmap(poly))(x)))
 
 
+def test_float64_log_polynomial_error_against_numpy():
+    """ptauv.model.trig's float64 log (fdlibm's e_log.c in JAX operations, behind a batch's
+    fractional powers) against NumPy's: ≤ 1 ulp on 1e-300 … 1e300 and around 1, exact at
+    powers of two; the special values of a log; XLA's log for subnormals (−∞: denormals are
+    zero on the CPU backend); derivative 1/x, also under vmap; scalar ≡ batched bit for bit."""
+    import jax.numpy as jnp
+
+    from ptauv.model import trig
+
+    def poly(x):
+        with trig.float64_polynomials():
+            return trig.log(x)
+
+    f = jax.jit(poly)
+    rng = np.random.default_rng(11)
+    for lo, hi in ((-300.0, 300.0), (-12.0, 3.0), (-1e-3, 1e-3)):
+        x = 10.0 ** rng.uniform(lo, hi, 400_000)
+        got, ref = np.asarray(f(jnp.asarray(x))), np.log(x)
+        assert got.dtype == np.float64
+        assert np.max(np.abs(got - ref) / np.spacing(np.abs(ref))) <= 1.0, (lo, hi)
+    two = 2.0 ** np.arange(-1000.0, 1001.0)
+    np.testing.assert_array_equal(np.asarray(f(jnp.asarray(two))), np.log(two))
+    special = np.array([1.0, np.inf, 0.0, -0.0, -1.0, -np.inf, np.nan, 5e-324, 1e-310,
+                        np.finfo(np.float64).max])
+    xla = np.asarray(jax.jit(jnp.log)(jnp.asarray(special)))
+    got = np.asarray(f(jnp.asarray(special)))
+    np.testing.assert_array_equal(got[:-1], xla[:-1])  # equal, NaN where NaN
+    assert got[0] == 0.0 and got[1] == np.inf and np.all(got[2:4] == -np.inf)
+    assert np.all(np.isnan(got[4:7])) and np.all(got[7:9] == -np.inf)
+    assert abs(got[-1] - np.log(special[-1])) <= np.spacing(got[-1])
+    x = rng.uniform(0.01, 100.0, 64)
+    np.testing.assert_allclose(np.asarray(jax.jit(jax.vmap(jax.grad(poly)))(x)), 1.0 / x,
+                               rtol=1e-15)
+    one = np.array([np.asarray(f(jnp.asarray(v))) for v in x])
+    np.testing.assert_array_equal(one, np.asarray(jax.jit(jax.vmap(poly))(x)))
+    # outside the context (and for float32) trig.log is XLA's log
+    assert "stablehlo.log " in jax.jit(trig.log).lower(jnp.asarray(x)).as_text()
+    assert "stablehlo.log " in jax.jit(poly).lower(jnp.asarray(x, jnp.float32)).as_text()
+
+
 def test_batches_use_the_float64_polynomials_and_single_runs_xlas_sin_cos():
-    """Which sin/cos each float64 program holds (decided at trace time, ``trig``'s context):
+    """Which sin/cos/log each float64 program holds (decided at trace time, ``trig``'s context):
     a batch's closed loop in the fast form (more than ``blocking.SMALL_RUN_STEPS`` run-steps)
-    has no XLA ``sine``/``cosine`` left (all polynomials), a single run's keeps them (the
+    has no XLA ``sine``/``cosine``/``log`` left (all polynomials), a single run's keeps them (the
     program of before the polynomials); a fast batch's powers are behind conditionals, a single
     run's inline; a small batch is traced in the single run's form; the contexts are off again
     afterwards. Both reproduce the other to rounding."""
@@ -221,9 +261,11 @@ def test_batches_use_the_float64_polynomials_and_single_runs_xlas_sin_cos():
         assert op not in text_b and op in text_1 and op in text_s
     assert "stablehlo.round_nearest_even" in text_b
     # the fractional powers (six exp(p·log) in the traced closed loop) each behind a
-    # conditional in the fast batch (pt.fusion_boundaries), inline in the single run and in
-    # the small batch, which has the single run's loop over the RK4 stages (fewer closed loops)
-    assert text_b.count("stablehlo.log ") == text_1.count("stablehlo.log ") == 6
+    # conditional in the fast batch (pt.fusion_boundaries), with trig's log there (no XLA log
+    # left), inline with XLA's log in the single run and in the small batch, which has the
+    # single run's loop over the RK4 stages (fewer closed loops)
+    assert text_1.count("stablehlo.log ") == 6 and "stablehlo.log " not in text_b
+    assert text_b.count("stablehlo.exponential ") == 6
     assert text_b.count("stablehlo.case") == text_1.count("stablehlo.case") + 6
     assert text_s.count("stablehlo.case") == text_1.count("stablehlo.case")
     assert text_s.count("stablehlo.log ") == 6 and len(text_s) < 0.8 * len(text_b)

@@ -26,6 +26,7 @@ import numpy as np
 from jax import Array
 
 from ..blocks import ParameterError
+from ..model import trig
 
 
 def _check_p(p: float, name: str = "p") -> None:
@@ -58,7 +59,7 @@ def fusion_boundaries(predicate: Any) -> Iterator[None]:
 
 
 def _pow_inline(safe: Array, p: Array | float) -> Array:
-    return jnp.exp(p * jnp.log(safe))
+    return jnp.exp(p * trig.log(safe))
 
 
 def _pow_nan(safe: Array, p: Array | float) -> Array:
@@ -68,7 +69,8 @@ def _pow_nan(safe: Array, p: Array | float) -> Array:
 def _pow(safe: Array, p: Array | float) -> Array:
     """safe**p for safe > 0 as exp(p·log(safe)): about twice as fast as XLA's generic pow when
     the exponent is a traced value (measured on x86-64, see benchmarks/RESULTS.md); behind a
-    conditional inside :func:`fusion_boundaries`."""
+    conditional inside :func:`fusion_boundaries`. The log is :func:`ptauv.model.trig.log`:
+    in a float64 batch's fast form fdlibm's, vectorised (XLA's is a scalar libm call)."""
     pred = _BOUNDARY.get()
     if pred is None:
         return _pow_inline(safe, p)

@@ -28,9 +28,22 @@ J. Pommier's ``sse_mathfun.h``). Error measured against NumPy's float64 values
 |x| ≤ 1.2e4 rad. Beyond that the reduction loses accuracy (a float32 angle of 1e7 rad has no
 phase left anyway: its spacing is 1 rad); the values are clipped to [−1, 1] for every x.
 
-A float64 ``log`` written the same way (fdlibm's ``e_log.c``, exponent and mantissa taken
-apart by bit operations) ran at 1.7 ns against XLA's 4.6 ns per element in isolation, but made
-the Case 1 batch 40 % slower inside the loop's fusions: not used (``benchmarks/RESULTS.md``).
+**float64 log** (:func:`log`, behind every fractional power |x|^p = exp(p·log|x|) of
+:mod:`ptauv.control.pt`): XLA's CPU backend vectorises float64 ``exp`` but calls libm's scalar
+``log`` element by element. :func:`log` inside :func:`float64_polynomials` is fdlibm's
+``e_log.c`` (Sun Microsystems 1993) in JAX operations, in the branch-free form of musl's
+``log.c``: x = 2^k (1 + f) with √2/2 ≤ 1 + f < √2 by integer addition and masking of the
+float64 bits, k converted to floating point through the 2⁵² bit pattern (no int → float
+conversion), s = f/(2 + f), log(1 + f) = f − (hfsq − s (hfsq + R(s²))) with fdlibm's Remez
+polynomial R (coefficients Lg1…Lg7, error ≤ 2⁻⁵⁸·⁴⁵) and ln 2 split in ln2_hi + ln2_lo. Error
+measured against NumPy (glibc) in ``tests/test_precision.py``: ≤ 1 ulp on 10⁻³⁰⁰ … 10³⁰⁰; log(1)
+= 0, log(+∞) = +∞, log(0) = −∞, log(x < 0) and log(NaN) = NaN; subnormal x gives −∞, as XLA's
+``log`` does (the CPU backend runs with denormals treated as zero). Its derivative is 1/x (a
+custom JVP: the bit operations have none). In 2026-12-18's measurements (``benchmarks/RESULTS.md``,
+sixth part) it made a batch slower: the log's code was then copied into every kernel that read
+a power; since the powers are computed behind conditionals (``pt.fusion_boundaries``) and the
+run axis is last (:mod:`ptauv.sim.run_axis`) it is faster (``benchmarks/RESULTS.md``, Issue
+23, twelfth part).
 """
 
 from __future__ import annotations
@@ -39,9 +52,10 @@ import contextlib
 import contextvars
 from collections.abc import Iterator
 
+import jax
 import jax.numpy as jnp
 import numpy as np
-from jax import Array
+from jax import Array, lax
 
 _TWO_OVER_PI = np.float32(2.0 / np.pi)
 _C1 = np.float32(1.5703125)  # π/2 = C1 + C2 + C3 (C1 has 8 significant bits)
@@ -92,19 +106,61 @@ def _sincos64(x: Array) -> tuple[Array, Array]:
     return sin, cos
 
 
+# fdlibm (e_log.c, Sun Microsystems 1993; as in musl's log.c): ln 2 = ln2_hi + ln2_lo (n·ln2_hi
+# exact for |n| < 2000) and the Remez fit R(z) ≈ Lg1·z + … + Lg7·z⁷ of (log(1+s) − log(1−s) − 2s)/s
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+_LG = (6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01,
+       2.222219843214978396e-01, 1.818357216161805012e-01, 1.531383769920937332e-01,
+       1.479819860511658591e-01)
+_SQRT_HALF_HI = 0x3FE6A09E  # high word of √2/2: x's mantissa is reduced into [√2/2, √2)
+_TWO52 = 4503599627370496.0
+
+
+def _log64_values(x: Array) -> Array:
+    u = lax.bitcast_convert_type(x, jnp.uint64) + np.uint64((0x3FF00000 - _SQRT_HALF_HI) << 32)
+    # k = the biased exponent of u − 1023, as a float64 from the bit pattern 2⁵² + (u >> 52)
+    kbits = (u >> np.uint64(52)) | np.uint64(0x4330000000000000)
+    k = lax.bitcast_convert_type(kbits, jnp.float64) - (_TWO52 + 1023.0)
+    m = lax.bitcast_convert_type((u & np.uint64(0x000FFFFFFFFFFFFF))
+                                 + np.uint64(_SQRT_HALF_HI << 32), jnp.float64)
+    f = m - 1.0  # x = 2^k (1 + f), √2/2 ≤ 1 + f < √2
+    hfsq = 0.5 * f * f
+    s = f / (2.0 + f)
+    z = s * s
+    w = z * z
+    t1 = w * (_LG[1] + w * (_LG[3] + w * _LG[5]))
+    t2 = z * (_LG[0] + w * (_LG[2] + w * (_LG[4] + w * _LG[6])))
+    r = s * (hfsq + (t2 + t1)) + k * _LN2_LO - hfsq + f + k * _LN2_HI
+    return jnp.where(x > 0.0, jnp.where(x < jnp.inf, r, x),
+                     jnp.where(x == 0.0, -jnp.inf, jnp.nan))
+
+
+@jax.custom_jvp
+def _log64(x: Array) -> Array:
+    return _log64_values(x)
+
+
+@_log64.defjvp
+def _log64_jvp(primals: tuple[Array], tangents: tuple[Array]) -> tuple[Array, Array]:
+    (x,), (dx,) = primals, tangents
+    return _log64(x), dx / x
+
+
 _POLY64 = contextvars.ContextVar("ptauv_float64_polynomials", default=False)
 
 
 @contextlib.contextmanager
 def float64_polynomials(on: bool = True) -> Iterator[None]:
     """While tracing inside this context, float64 :func:`sincos` / :func:`sin` / :func:`cos`
-    are this module's polynomials instead of XLA's ``sin``/``cos`` (float32 always uses the
-    polynomials). The simulator turns it on for batches (:func:`ptauv.sim.engine.simulate_pure`
-    with ``axes``, in their fast form: :func:`ptauv.sim.blocking.fast_form`), where the
-    polynomials vectorise across runs and a Case 1 sweep batch runs 9–12 % faster, and leaves
-    single runs on XLA's (there the scalar polynomial gains nothing and costs ~25 % more compile
-    time; measured in ``benchmarks/RESULTS.md``). The choice is made at trace time: it is part
-    of the compiled program."""
+    and :func:`log` are this module's polynomials instead of XLA's ``sin``/``cos``/``log``
+    (float32 always uses the sin/cos polynomials and XLA's own vectorised ``log``). The
+    simulator turns it on for batches (:func:`ptauv.sim.engine.simulate_pure` with ``axes``, in
+    their fast form: :func:`ptauv.sim.blocking.fast_form`), where the polynomials vectorise
+    across runs (a Case 1 sweep batch: 9–12 % faster with the sin/cos, another 10–14 % with the
+    log), and leaves single runs on XLA's (there the scalar polynomial gains nothing and costs
+    ~25 % more compile time; measured in ``benchmarks/RESULTS.md``). The choice is made at trace
+    time: it is part of the compiled program."""
     token = _POLY64.set(bool(on))
     try:
         yield
@@ -131,3 +187,13 @@ def sin(x: Array) -> Array:
 def cos(x: Array) -> Array:
     """cos x (see :func:`sincos`)."""
     return sincos(x)[1]
+
+
+def log(x: Array) -> Array:
+    """Natural logarithm: fdlibm's algorithm in JAX operations for float64 inside
+    :func:`float64_polynomials` (≤ 1 ulp; see the module's text); XLA's ``log`` otherwise
+    (float32's is already a vectorised polynomial)."""
+    x = jnp.asarray(x)
+    if x.dtype == jnp.float64 and _POLY64.get():
+        return _log64(x)
+    return jnp.log(x)
