@@ -266,7 +266,10 @@ def test_batches_use_the_float64_polynomials_and_single_runs_xlas_sin_cos():
     # single run's loop over the RK4 stages (fewer closed loops)
     assert text_1.count("stablehlo.log ") == 6 and "stablehlo.log " not in text_b
     assert text_b.count("stablehlo.exponential ") == 6
-    assert text_b.count("stablehlo.case") == text_1.count("stablehlo.case") + 6
+    # one conditional per traced closed loop in the single run (_sources); the fast batch adds
+    # the powers' and three for the values it materialises (τ_c, sat(τ_c), f_l: pt.materialized)
+    loops = text_1.count("stablehlo.case")
+    assert loops == 2 and text_b.count("stablehlo.case") == loops + 6 + 3 * loops
     assert text_s.count("stablehlo.case") == text_1.count("stablehlo.case")
     assert text_s.count("stablehlo.log ") == 6 and len(text_s) < 0.8 * len(text_b)
     assert not trig._POLY64.get() and pt._BOUNDARY.get() is None

@@ -107,3 +107,28 @@ def test_invalid_p_rejected(bad):
 def test_invalid_T_rejected(bad):
     with pytest.raises(ParameterError, match="T = "):
         pt.lemma1_settling_time(1.0, bad, 0.5)
+
+
+def test_materialized_is_an_identity_behind_a_conditional_in_a_fast_batch():
+    """pt.materialized: outside fusion_boundaries the very value (nothing traced); inside, the
+    same values through one conditional (bit for bit, also under vmap), NaN in its floats and
+    its integers kept for a NaN time; the value's tree structure and dtypes kept."""
+    x = {"a": jnp.asarray([1.5, -2.0, 3e-300]), "k": jnp.asarray([3, 4], dtype=jnp.int32)}
+    assert pt.materialized(x) is x
+
+    def f(t, v):
+        with pt.fusion_boundaries(t == t):
+            return pt.materialized(v)
+
+    text = jax.jit(f).lower(0.0, x).as_text()
+    assert text.count("stablehlo.case") == 1
+    got = jax.jit(f)(0.0, x)
+    assert jax.tree_util.tree_structure(got) == jax.tree_util.tree_structure(x)
+    np.testing.assert_array_equal(got["a"], x["a"])
+    np.testing.assert_array_equal(got["k"], x["k"])
+    assert got["k"].dtype == jnp.int32
+    nan = jax.jit(f)(jnp.nan, x)
+    assert np.all(np.isnan(nan["a"])) and np.array_equal(nan["k"], x["k"])
+    many = jnp.stack([x["a"], 2.0 * x["a"]])
+    out = jax.jit(jax.vmap(lambda v: f(0.5, v)))(many)
+    np.testing.assert_array_equal(out, many)

@@ -58,6 +58,24 @@ def fusion_boundaries(predicate: Any) -> Iterator[None]:
         _BOUNDARY.reset(token)
 
 
+def _nan_like(tree: Any) -> Any:
+    return jax.tree_util.tree_map(
+        lambda a: a * jnp.nan if jnp.issubdtype(a.dtype, jnp.inexact) else a, tree)
+
+
+def materialized(x: Any) -> Any:
+    """``x`` (arrays or a pytree of them), inside :func:`fusion_boundaries` passed through an
+    identity conditional: computed once into memory and read from there by every kernel that
+    uses it, instead of recomputed inside each of them (XLA's CPU fusion copies cheap
+    elementwise producers into every consumer, and in a batch each copy is a vector op per run;
+    measured on the actuator chain in ``benchmarks/RESULTS.md``). Outside the context: ``x``.
+    The value is the same bit for bit (an identity; NaN for a NaN time, as the powers)."""
+    pred = _BOUNDARY.get()
+    if pred is None:
+        return x
+    return jax.lax.cond(pred, lambda v: v, _nan_like, x)
+
+
 def _pow_inline(safe: Array, p: Array | float) -> Array:
     return jnp.exp(p * trig.log(safe))
 
