@@ -113,10 +113,11 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any =
             else:
                 tau_c, outs = solve_oracle_loop(scn, X, sig, F_known, tau_c, outs, d, t)
         # with thrusters, τ_alloc (the allocation of sat(τ_c)) replaces sat(τ_c) from here on
-        # τ_c, sat(τ_c) and f_l are each computed once in a batch's fast form
-        # (pt.materialized): the saturation, fault and disturbance arithmetic was otherwise
-        # recomputed inside every kernel reading them (−20 % per run-step, bit for bit)
-        tau_c = pt.materialized(tau_c)
+        # without thrusters, τ_c, sat(τ_c) and f_l are each computed once in a batch's fast
+        # form (pt.materialized): the saturation, fault and disturbance arithmetic was
+        # otherwise recomputed inside every kernel reading them (Case 1: −21 % per run-step,
+        # bit for bit; with thrusters, where the allocation dominates, not faster: not used)
+        tau_c = pt.materialized(tau_c) if th is None else tau_c
         tau_box, tau_sat, f_cmd = actuate(tau_c, act.tau_max, th, t)
         if th is not None:
             thr_logs = {"f_cmd": f_cmd, "tau_box": tau_box, "tau_alloc": tau_sat}
@@ -126,9 +127,9 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any =
             f_cmd = held.f
             thr_logs = {"f_cmd": f_cmd, "tau_box": held.tau_box, "tau_alloc": tau_sat}
     thr_dot: Any = ()
-    tau_sat = pt.materialized(tau_sat)
     if th is None:
-        f_l = lumped_disturbance(act, tau_sat, d, t)
+        tau_sat = pt.materialized(tau_sat)
+        f_l = pt.materialized(lumped_disturbance(act, tau_sat, d, t))
     else:  # the thrust the thrusters develop and deliver
         f_dev = X.thr if th.dynamics else f_cmd
         f_act = th.actual(f_dev, t)
@@ -137,7 +138,6 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any =
         if th.dynamics:
             thr_dot = th.rate(f_cmd, X.thr)
         f_l = tau_thr - tau_sat + d
-    f_l = pt.materialized(f_l)
     F_r = F_known + f_l if scn.observer.oracle else F_known
     tau_act = tau_sat + f_l
     nud = veh.M_inv_mul(tau_act - nominal_forces(veh, tr, nu))
