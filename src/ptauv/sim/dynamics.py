@@ -112,12 +112,12 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any =
                 tau_c = solve_fault_loop(tau_c + tau_a - d, k, tau_max)
             else:
                 tau_c, outs = solve_oracle_loop(scn, X, sig, F_known, tau_c, outs, d, t)
-        # with thrusters, τ_alloc (the allocation of sat(τ_c)) replaces sat(τ_c) from here on
         # without thrusters, τ_c, sat(τ_c) and f_l are each computed once in a batch's fast
         # form (pt.materialized): the saturation, fault and disturbance arithmetic was
         # otherwise recomputed inside every kernel reading them (Case 1: −21 % per run-step,
         # bit for bit; with thrusters, where the allocation dominates, not faster: not used)
         tau_c = pt.materialized(tau_c) if th is None else tau_c
+        # with thrusters, τ_alloc (the allocation of sat(τ_c)) replaces sat(τ_c) from here on
         tau_box, tau_sat, f_cmd = actuate(tau_c, act.tau_max, th, t)
         if th is not None:
             thr_logs = {"f_cmd": f_cmd, "tau_box": tau_box, "tau_alloc": tau_sat}
