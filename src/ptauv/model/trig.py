@@ -157,7 +157,7 @@ def float64_polynomials(on: bool = True) -> Iterator[None]:
     (float32 always uses the sin/cos polynomials and XLA's own vectorised ``log``). The
     simulator turns it on for batches (:func:`ptauv.sim.engine.simulate_pure` with ``axes``, in
     their fast form: :func:`ptauv.sim.blocking.fast_form`), where the polynomials vectorise
-    across runs (a Case 1 sweep batch: 9–12 % faster with the sin/cos, another 10–14 % with the
+    across runs (a Case 1 sweep batch: 9–12 % faster with the sin/cos, another 12–14 % with the
     log), and leaves single runs on XLA's (there the scalar polynomial gains nothing and costs
     ~25 % more compile time; measured in ``benchmarks/RESULTS.md``). The choice is made at trace
     time: it is part of the compiled program."""
