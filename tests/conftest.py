@@ -1,4 +1,5 @@
 import os
+import sys
 
 os.environ.setdefault("PTAUV_CACHE_DIR", os.path.join(os.path.dirname(__file__), "..", ".cache",
                                                       "jax-tests"))
@@ -16,13 +17,28 @@ os.environ.setdefault("PTAUV_BACKGROUND", "0")
 from ptauv.blas_kernels import applies, pin_blas_kernels  # noqa: E402
 
 if applies() and pin_blas_kernels() is None:  # a plugin loaded NumPy first (pytest-randomly)
-    import sys  # noqa: E402
-
     print("tests/conftest.py: NumPy or SciPy was imported before OpenBLAS's kernels could be "
           "pinned; on an AVX-512 CPU the BlueROV2 regression tests may then fail "
           "(run with OPENBLAS_CORETYPE=Haswell)", file=sys.stderr)
 
 import ptauv  # noqa: E402,F401  (enables x64 before any array exists)
+
+
+def _compile_sources() -> None:
+    """Byte-compile ptauv's modules once, where ``PYTHONDONTWRITEBYTECODE`` keeps Python from
+    doing it on import: an editable install has no ``__pycache__`` then, and every process the
+    suite starts (the commands, Dask's workers, the import checks) compiled ~70 of them from
+    source again: 0.2–0.4 s a process, and ``test_no_import_cycles`` took 19.7 s instead of
+    7.7 s (2026-12-21). The standard ``__pycache__`` next to each source (``.gitignore``d);
+    up to date files are skipped, and writes are atomic, so both xdist workers may call it."""
+    import compileall
+
+    src = os.path.dirname(ptauv.__file__)
+    if sys.dont_write_bytecode and os.access(src, os.W_OK):
+        compileall.compile_dir(src, quiet=2)
+
+
+_compile_sources()
 
 ptauv.enable_compilation_cache()  # the tests' own cache (PTAUV_CACHE_DIR above)
 # the compiler flags the ptauv command uses (half the compile time; same results)

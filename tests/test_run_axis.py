@@ -61,7 +61,8 @@ def test_switched_off_by_the_environment(monkeypatch):
 @pytest.mark.parametrize("logs", [False, True])
 def test_a_batch_with_the_run_axis_last_equals_the_run_major_form(monkeypatch, logs):
     """The fast form of a small batch (forced): results to rounding, integers and failures
-    exact; and its compiled loop holds a fraction of the run-major form's transposes."""
+    exact; and (metrics only) its compiled loop holds under half the run-major form's
+    transposes (the programs the two runs compiled, from the compilation cache)."""
     monkeypatch.setattr(blocking, "SMALL_RUN_STEPS", 0)
     batch, mi = case1_batch(6)
     cfg = SimConfig(t_final=1.0, log_interval=0.05, pitch_limit_deg=60.0)
@@ -79,24 +80,20 @@ def test_a_batch_with_the_run_axis_last_equals_the_run_major_form(monkeypatch, l
             scale = finite.max() if finite.size else 0.0
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13 * max(scale, 1e-300),
                                        err_msg=jax.tree_util.keystr(path))
-
-
-@pytest.mark.slow
-def test_the_run_axis_last_form_removes_the_transposed_reads(monkeypatch):
-    monkeypatch.setattr(blocking, "SMALL_RUN_STEPS", 0)
-    batch, mi = case1_batch(4)
-    cfg = SimConfig(t_final=1.0, log_interval=0.05)
+    if logs:
+        return
+    monkeypatch.setitem(run_axis._STATE, "ok", True)
     leaves = jax.tree_util.tree_leaves(batch)
-    big = engine.compiled_config(cfg)
 
-    def count(minor: bool) -> int:
-        text = engine._run_batch.lower(batch, big, mi, False, (0,) * len(leaves), 4, False,
-                                       jnp.asarray(cfg.n_steps), fast=True,
+    def transposes(minor: bool) -> int:  # the arguments run_batch passed (engine.run_batch)
+        text = engine._run_batch.lower(batch, engine.compiled_config(cfg), mi, False,
+                                       (0,) * len(leaves), 6, False,
+                                       jnp.asarray(cfg.n_steps, dtype=int), fast=True,
                                        minor=minor).compile().as_text()
         return text.count("transpose(")
 
-    last, major = count(True), count(False)
-    assert last < major / 2, (last, major)
+    n_last, n_major = transposes(True), transposes(False)
+    assert n_last < n_major / 2, (n_last, n_major)
 
 
 def test_workers_must_share_the_choice(monkeypatch):
