@@ -18,6 +18,7 @@ from ptauv.cli import app
 from ptauv.control import NDObserver
 from ptauv.falsify import CMAES, FalsifyError, Problem, falsify_from_dict, objective
 from ptauv.scenario import load_scenario
+from ptauv.sim import derivatives
 from ptauv.sim.engine import simulate_pure
 
 LOW = [0.0, 1.0, -0.2, -0.1, 0.0]
@@ -50,11 +51,15 @@ def _fd(prob, P, eps):
 
 
 @pytest.mark.slow
-def test_gradients_agree_with_finite_differences_where_the_loop_is_smooth():
+def test_gradients_agree_with_finite_differences_where_the_loop_is_smooth(monkeypatch):
     """PT sliding mode with the (smooth) nonlinear disturbance observer, 3 s with the paper's
-    faults: reverse mode through the simulator (jax.checkpoint per step) ≡ central differences
-    of the smoothed objective in the initial state, the fault severities and the gain C1."""
+    faults: the search's gradient in forward mode (ptauv.sim.derivatives; forced: its 8
+    coordinates would take reverse mode, which the other tests here run) ≡ central differences
+    of the smoothed objective in the initial state and the fault severities, and so does
+    reverse mode through the simulator (jax.checkpoint per step) in the gain C1."""
+    monkeypatch.setattr(derivatives, "FORWARD_MAX", 64)
     prob = _problem(NDObserver())
+    assert derivatives.forward_mode(len(prob.dims)) and len(prob.dims) > 4
     P = np.random.default_rng(0).uniform(size=(2, len(prob.dims)))
     _, _, g = prob.gradient(P)
     fd = _fd(prob, P, 1e-5)

@@ -3,8 +3,10 @@ unit box to batched scenarios, batched forward and reverse-mode evaluation throu
 simulator, and a CMA-ES.
 
 Coordinates are normalised: p ∈ [0, 1]^d maps to low + p·(high − low) per searched coordinate
-(:class:`~ptauv.falsify.spec.Dim`). The simulator is the one of :mod:`ptauv.sim.engine`; reverse
-mode wraps each RK4 step in ``jax.checkpoint`` (one stored carry per step).
+(:class:`~ptauv.falsify.spec.Dim`). The simulator is the one of :mod:`ptauv.sim.engine`. The
+gradient is forward mode for up to :data:`ptauv.sim.derivatives.FORWARD_MAX` coordinates (one
+tangent per coordinate, every run's at once: the runs are independent), reverse mode above,
+each RK4 step wrapped in ``jax.checkpoint`` (one stored carry per step).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..blocks import stack, unstack
+from ..sim import derivatives
 from ..sim.engine import simulate_pure
 from ..sim.metrics import effective_tol
 from ..sim.scenario import Scenario, block_at, replace_at
@@ -69,8 +72,14 @@ class Problem:
         self.batch0 = stack([self.scn] * self.size)
         self.axes = (0,) * len(jax.tree_util.tree_leaves(self.batch0))
         self._forward = jax.jit(lambda P: self._evaluate(P, False))
-        self._grad = jax.jit(jax.value_and_grad(
-            lambda P: self._sum_smooth(P), has_aux=True))
+        d = len(self.dims)
+        if derivatives.forward_mode(d):  # one tangent per coordinate, all runs at once
+            basis = np.zeros((d, self.size, d))  # (runs are independent: column k of
+            basis[np.arange(d), :, np.arange(d)] = 1.0  # each run's gradient)
+            self._grad = jax.jit(lambda P: self._forward_grad(P, basis))
+        else:
+            self._grad = jax.jit(jax.value_and_grad(
+                lambda P: self._sum_smooth(P), has_aux=True))
 
     # -- the map from the unit box to scenarios --------------------------------------------
     def physical(self, P: Any) -> Any:
@@ -123,6 +132,16 @@ class Problem:
     def _sum_smooth(self, P: Any) -> tuple[Any, tuple[Any, Any]]:
         exact, smooth = self._evaluate(P, True)
         return jnp.sum(smooth), (smooth, exact)
+
+    def _forward_grad(self, P: Any, basis: np.ndarray) -> tuple[tuple[Any, Any], Any]:
+        """:meth:`_sum_smooth`'s value and gradient in forward mode: the derivative of every
+        run's smoothed objective along its own k-th coordinate, for each k."""
+        def per_run(P_: Any) -> tuple[Any, Any]:
+            exact, smooth = self._evaluate(P_, False)
+            return smooth, (smooth, exact)
+
+        (smooth, aux), ds = derivatives.value_and_jvps(per_run, P, basis)  # ds: (d, runs)
+        return (jnp.sum(smooth), aux), ds.T
 
     def forward(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(exact, smoothed) objective of a batch of normalised points (batch, d)."""

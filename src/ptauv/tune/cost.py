@@ -21,10 +21,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..integrate import trapezoid
+from ..sim import derivatives
 from ..sim.engine import simulate_pure
 from ..sim.metrics import effective_tol
 from ..sim.state import FAIL_NONE
-from .spec import CostSection, Tuning, gains_of, split_fields
+from .spec import CostSection, Tuning, gains_of, split_fields, theta0
 
 COST_TERMS = ("itae", "energy", "saturation", "chattering")
 
@@ -66,24 +67,32 @@ class Objective:
         self.tol = effective_tol(base.scenario, base.metrics.tol)
         self.tau_max = np.asarray(base.scenario.actuator.tau_max, dtype=float)
         self.t = jnp.asarray(self.cfg.times)
-        self.value_and_grad = jax.jit(jax.value_and_grad(
-            lambda th: self._mean(th, True), has_aux=True))
-        self.exact = jax.jit(lambda th: self._terms(th, False, False))
+        # the batch is an argument, not a constant of the programs: the training and held-out
+        # sets (of one size) share the exact cost's program, and XLA compiles faster
+        n_theta = int(np.size(theta0(self.ctrl0, tn.names, self.obs0)))
+        vg = jax.jit(derivatives.value_and_grad(
+            lambda th, b, remat: self._mean(th, b, True, remat), n_theta))
+        self.value_and_grad = lambda th: vg(th, self.batch)
+        """θ → ((mean smoothed cost, (terms, failed)), gradient): forward mode for up to
+        :data:`~ptauv.sim.derivatives.FORWARD_MAX` gains, reverse mode above."""
+        exact = jax.jit(lambda th, b: self._terms(th, b, False, False))
+        self.exact = lambda th: exact(th, self.batch)
 
-    def _terms(self, theta: Any, smooth: bool, remat: bool) -> tuple[dict[str, Any], Any]:
+    def _terms(self, theta: Any, batch: Any, smooth: bool, remat: bool
+               ) -> tuple[dict[str, Any], Any]:
         gc, go = split_fields(gains_of(self.ctrl0, self.tn.names, theta, self.obs0))
         wide = lambda d: {k: jnp.broadcast_to(v, (self.n, *jnp.shape(v)))  # noqa: E731
                           for k, v in d.items()}
         batch = dataclasses.replace(
-            self.batch, controller=dataclasses.replace(self.batch.controller, **wide(gc)),
-            observer=dataclasses.replace(self.batch.observer, **wide(go)))
+            batch, controller=dataclasses.replace(batch.controller, **wide(gc)),
+            observer=dataclasses.replace(batch.observer, **wide(go)))
         res = simulate_pure(batch, self.cfg, None, True, self.axes, self.n, remat)
         terms = cost_terms(self.t, res.logs["eta_e"], res.logs["tau_c"], self.tol,
                            self.tau_max, self.tn.spec.cost.saturation_width, smooth)
         return terms, res.fail_code != FAIL_NONE
 
-    def _mean(self, theta: Any, smooth: bool) -> tuple[Any, Any]:
-        terms, failed = self._terms(theta, smooth, True)
+    def _mean(self, theta: Any, batch: Any, smooth: bool, remat: bool) -> tuple[Any, Any]:
+        terms, failed = self._terms(theta, batch, smooth, remat)
         j = total(terms, self.tn.spec.cost)
         return jnp.mean(jnp.where(failed, 1e12, j)), (terms, failed)
 
