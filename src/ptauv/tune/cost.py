@@ -55,7 +55,9 @@ def total(terms: dict[str, Any], w: CostSection) -> Any:
 class Objective:
     """The mean cost of a set of scenarios (a stacked batch) as a function of θ."""
 
-    def __init__(self, tn: Tuning, batch: Any) -> None:
+    def __init__(self, tn: Tuning, batch: Any, like: Objective | None = None) -> None:
+        """``like``: an objective of the same tuning whose compiled programs this one uses
+        when its set has as many runs (the held-out set with the training set's)."""
         self.tn = tn
         base = tn.sweep.base
         self.cfg = base.config
@@ -68,15 +70,23 @@ class Objective:
         self.tau_max = np.asarray(base.scenario.actuator.tau_max, dtype=float)
         self.t = jnp.asarray(self.cfg.times)
         # the batch is an argument, not a constant of the programs: the training and held-out
-        # sets (of one size) share the exact cost's program, and XLA compiles faster
-        n_theta = int(np.size(theta0(self.ctrl0, tn.names, self.obs0)))
-        vg = jax.jit(derivatives.value_and_grad(
-            lambda th, b, remat: self._mean(th, b, True, remat), n_theta))
-        self.value_and_grad = lambda th: vg(th, self.batch)
+        # sets (of one size) share them, and XLA compiles faster
+        if like is not None and like.tn is tn and like.n == self.n:
+            self._vg, self._exact = like._vg, like._exact
+        else:
+            n_theta = int(np.size(theta0(self.ctrl0, tn.names, self.obs0)))
+            self._vg = jax.jit(derivatives.value_and_grad(
+                lambda th, b, remat: self._mean(th, b, True, remat), n_theta))
+            self._exact = jax.jit(lambda th, b: self._terms(th, b, False, False))
+
+    def value_and_grad(self, theta: Any) -> tuple[tuple[Any, Any], Any]:
         """θ → ((mean smoothed cost, (terms, failed)), gradient): forward mode for up to
         :data:`~ptauv.sim.derivatives.FORWARD_MAX` gains, reverse mode above."""
-        exact = jax.jit(lambda th, b: self._terms(th, b, False, False))
-        self.exact = lambda th: exact(th, self.batch)
+        return self._vg(theta, self.batch)
+
+    def exact(self, theta: Any) -> tuple[dict[str, Any], Any]:
+        """θ → (exact cost terms per run, failed per run)."""
+        return self._exact(theta, self.batch)
 
     def _terms(self, theta: Any, batch: Any, smooth: bool, remat: bool
                ) -> tuple[dict[str, Any], Any]:

@@ -41,7 +41,7 @@ def run_tune(tn: Tuning, out: Path, *, overwrite: bool = False, figures: bool = 
     out = open_dir(out, "tune", overwrite=overwrite)
     sp = tn.spec
     train = Objective(tn, tn.sweep.batch(0, range(sp.train)))
-    held = Objective(tn, tn.sweep.batch(0, range(sp.train, sp.train + sp.held_out)))
+    held = Objective(tn, tn.sweep.batch(0, range(sp.train, sp.train + sp.held_out)), train)
     th = theta0(tn.sweep.base.scenario.controller, tn.names, tn.sweep.base.scenario.observer)
     opt = optax.adam(sp.learning_rate)
     state = opt.init(th)
