@@ -51,6 +51,7 @@ def test_a_working_thread_gets_the_ordinary_exit(tmp_path):
     assert mark.read_text() == "done"  # the interpreter waited for it, as without leave()
 
 
+@pytest.mark.slow
 def test_the_command_refuses_and_shows_as_before():
     """Through ``python -m ptauv.cli`` (the console script's ``main``): exit 2 for an unknown
     preset with its message, and a preset's full text on stdout, with and without the fast

@@ -235,6 +235,7 @@ def test_float64_log_polynomial_error_against_numpy():
     assert "stablehlo.log " in jax.jit(poly).lower(jnp.asarray(x, jnp.float32)).as_text()
 
 
+@pytest.mark.slow
 def test_batches_use_the_float64_polynomials_and_single_runs_xlas_sin_cos():
     """Which sin/cos/log each float64 program holds (decided at trace time, ``trig``'s context):
     a batch's closed loop in the fast form (more than ``blocking.SMALL_RUN_STEPS`` run-steps)
