@@ -47,8 +47,9 @@ def test_jvps_along_given_directions_and_the_switch():
         y = jnp.sin(P_[:, 0]) * P_[:, 1] ** 2
         return y, (y, P_.sum())
 
-    basis = np.zeros((2, 3, 2))
-    basis[np.arange(2), :, np.arange(2)] = 1.0
+    basis = derivatives.per_run_directions(3, 2)
+    assert basis.shape == (2, 3, 2) and (basis.sum(axis=(1, 2)) == 3).all()
+    assert (basis[:, :, 0] == [[1, 1, 1], [0, 0, 0]]).all()
     (y, (y_aux, s)), dy = derivatives.value_and_jvps(per_run, P, basis)
     jac = np.asarray(jax.vmap(jax.grad(lambda p: jnp.sin(p[0]) * p[1] ** 2))(P))
     np.testing.assert_allclose(np.asarray(dy).T, jac, rtol=1e-15)

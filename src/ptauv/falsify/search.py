@@ -74,8 +74,7 @@ class Problem:
         self._forward = jax.jit(lambda P: self._evaluate(P, False))
         d = len(self.dims)
         if derivatives.forward_mode(d):  # one tangent per coordinate, all runs at once
-            basis = np.zeros((d, self.size, d))  # (runs are independent: column k of
-            basis[np.arange(d), :, np.arange(d)] = 1.0  # each run's gradient)
+            basis = derivatives.per_run_directions(self.size, d)
             self._grad = jax.jit(lambda P: self._forward_grad(P, basis))
         else:
             self._grad = jax.jit(jax.value_and_grad(

@@ -23,6 +23,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 FORWARD_MAX = 4
 """Forward mode for at most this many input directions (reverse mode above: its cost does not
@@ -39,12 +40,18 @@ def value_and_jvps(fun: Callable[[Any], tuple[Any, Any]], x: Any, directions: An
     """``fun(x) -> (y, aux)``; returns ``((y, aux), dy)`` with ``dy[k]`` the derivative of
     ``y`` along ``directions[k]`` (an array shaped like ``x`` on a leading axis): y and aux once,
     the tangents of all directions in one batched forward pass."""
-    def one(d: Any) -> tuple[Any, Any, Any]:
-        y, dy, aux = jax.jvp(fun, (x,), (d,), has_aux=True)
-        return y, dy, aux
-
-    y, dy, aux = jax.vmap(one, out_axes=(None, 0, None))(jnp.asarray(directions))
+    y, dy, aux = jax.vmap(lambda d: jax.jvp(fun, (x,), (d,), has_aux=True),
+                          out_axes=(None, 0, None))(jnp.asarray(directions))
     return (y, aux), dy
+
+
+def per_run_directions(runs: int, d: int) -> np.ndarray:
+    """The ``d`` directions (d, runs, d) that move every run's k-th coordinate at once: with
+    independent runs, :func:`value_and_jvps` along them gives column k of each run's gradient
+    (the falsifier's points, one row per run)."""
+    out = np.zeros((d, runs, d))
+    out[np.arange(d), :, np.arange(d)] = 1.0
+    return out
 
 
 def value_and_grad(fun: Callable[..., tuple[Any, Any]], n: int
