@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import textwrap
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import jax
@@ -43,3 +45,27 @@ def case1_batch(n: int) -> tuple[Any, Any]:
     eta0[2, 3] = 1.2
     batch = dataclasses.replace(stack([scn] * n), eta0=eta0)
     return batch, metric_inputs([scn] * n, CASE1_TOL)
+
+
+STDLIB_NAMES = ("socket", "pickle", "signal", "copyreg")
+
+
+def plant_markers(folder: Path, markers: Path) -> None:
+    """Stdlib-named modules in ``folder`` that each write ``markers/NAME-PID`` (holding the
+    process's argv) when imported, then load the real standard-library module in their place."""
+    markers.mkdir(parents=True, exist_ok=True)
+    for name in STDLIB_NAMES:
+        (folder / f"{name}.py").write_text(textwrap.dedent(f"""\
+            import os as _o, sys as _s, importlib.machinery as _m, importlib.util as _u
+            with open(_o.path.join({str(markers)!r}, "{name}-%d" % _o.getpid()), "w") as _f:
+                _f.write(" ".join(_s.argv))
+            _lib = _o.path.dirname(_o.__file__)
+            _spec = _m.PathFinder.find_spec("{name}", [_lib, _o.path.join(_lib, "lib-dynload")])
+            _mod = _u.module_from_spec(_spec)
+            _s.modules["{name}"] = _mod
+            _spec.loader.exec_module(_mod)
+            """))
+
+
+def imported(markers: Path) -> list[str]:
+    return sorted(f"{p.name}: {p.read_text()[:120]}" for p in markers.iterdir())

@@ -13,9 +13,11 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import pandas as pd
 import pytest
+from helpers import imported, plant_markers
 from typer.testing import CliRunner
 
 from ptauv.cli import app
@@ -29,9 +31,9 @@ def _port() -> int:
         return s.getsockname()[1]
 
 
-def _start(args: list[str], env: dict[str, str]) -> subprocess.Popen:
+def _start(args: list[str], env: dict[str, str], cwd: Path | None = None) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, *args], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                            stderr=subprocess.DEVNULL, cwd=cwd)
 
 
 def _wait_for_worker(address: str, timeout: float = 60.0) -> None:
@@ -84,7 +86,13 @@ def test_a_mismatching_worker_is_refused_and_a_ptauv_worker_matches(tmp_path, sc
     finally:
         plain.terminate()
         plain.wait(10)
-    matching = _start(["-m", "ptauv.cli", "worker", scheduler], {**os.environ})
+    # started from a folder holding stdlib-named modules (an unpacked archive): neither
+    # `python -m ptauv worker`, nor the dask worker it starts, nor that one's worker process
+    # imports them (reliability issue III, item 1)
+    folder, markers = tmp_path / "archive", tmp_path / "markers"
+    folder.mkdir()
+    plant_markers(folder, markers)
+    matching = _start(["-m", "ptauv", "worker", scheduler], {**os.environ}, cwd=folder)
     try:
         _wait_for_worker(scheduler)
         r = runner.invoke(app, ["sweep", str(sw), "--out", str(tmp_path / "dist"), "--scheduler",
@@ -96,6 +104,7 @@ def test_a_mismatching_worker_is_refused_and_a_ptauv_worker_matches(tmp_path, sc
     r = runner.invoke(app, ["sweep", str(sw), "--out", str(tmp_path / "local"), "--workers", "0",
                             "--no-progress"])
     assert r.exit_code == 0, r.output
+    assert imported(markers) == []
     dist = pd.read_parquet(tmp_path / "dist" / "runs.parquet")
     local = pd.read_parquet(tmp_path / "local" / "runs.parquet")
     pd.testing.assert_frame_equal(dist, local, check_exact=True)  # bit for bit

@@ -146,14 +146,23 @@ class _Pool:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        with _sigint_ignored():
-            self._exec = ProcessPoolExecutor(max_workers=workers,
-                                             mp_context=multiprocessing.get_context("spawn"),
-                                             initializer=_warm, initargs=(_cores(),))
-            # start every helper now (one is spawned per submit while none is idle), so their
-            # imports overlap the command's
-            for _ in range(workers):
-                self._exec.submit(os.getpid)
+        from .isolation import children
+
+        # for the pool's whole life: its helpers import nothing from the working folder
+        self._isolated = contextlib.ExitStack()
+        self._isolated.enter_context(children())
+        try:
+            with _sigint_ignored():
+                self._exec = ProcessPoolExecutor(max_workers=workers,
+                                                 mp_context=multiprocessing.get_context("spawn"),
+                                                 initializer=_warm, initargs=(_cores(),))
+                # start every helper now (one is spawned per submit while none is idle), so
+                # their imports overlap the command's
+                for _ in range(workers):
+                    self._exec.submit(os.getpid)
+        except BaseException:
+            self._isolated.close()
+            raise
         self._futures: list[tuple[Any, Callable[..., Any], tuple, dict]] = []
         self.broken = False
 
@@ -209,7 +218,10 @@ class _Pool:
     def close(self, cancel: bool = False) -> None:
         """End the helpers (after the calls running now; ``cancel``: the waiting ones are
         dropped)."""
-        self._exec.shutdown(wait=True, cancel_futures=cancel)
+        try:
+            self._exec.shutdown(wait=True, cancel_futures=cancel)
+        finally:
+            self._isolated.close()
 
 
 def _start(workers: int) -> _Pool | None:

@@ -183,12 +183,17 @@ def worker_cmd(
     import subprocess
     import sys
 
+    from ..isolation import SAFE_FLAGS, child_environ
+
     setup_jax(study=True)  # the study commands' XLA flags, in the environment the workers inherit
-    cmd = [sys.executable, "-m", "distributed.cli.dask_worker", scheduler, "--nthreads", "1",
-           "--nworkers", str(nworkers), "--preload", "ptauv.dask_preload", "--no-dashboard"]
-    say("starting: " + " ".join(cmd[2:]))
+    # -P and PYTHONSAFEPATH: neither the worker nor the processes it starts import anything
+    # from the working folder (ptauv.isolation)
+    cmd = [sys.executable, *SAFE_FLAGS, "-m", "distributed.cli.dask_worker", scheduler,
+           "--nthreads", "1", "--nworkers", str(nworkers), "--preload", "ptauv.dask_preload",
+           "--no-dashboard"]
+    say("starting: " + " ".join(cmd[2 + len(SAFE_FLAGS):]))
     try:
-        code = subprocess.call(cmd)  # the flags are in this process's XLA_FLAGS, inherited
+        code = subprocess.call(cmd, env=child_environ())  # XLA_FLAGS inherited
     except KeyboardInterrupt:
         code = 130
     raise typer.Exit(code=code)

@@ -82,9 +82,9 @@ def run_compare(cmp: Comparison, out: str | Path, *, workers: int | None = None,
             path = out / "scenarios" / s.label / f"{c}.toml"
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(spec.to_toml())
-    client = cluster = None
+    client = close = None
     if workers != 0 or scheduler:
-        client, cluster = dask_client(workers, scheduler)
+        client, close = dask_client(workers, scheduler)
     tables = []
     environments: dict[str, Any] = {}
     try:
@@ -101,10 +101,8 @@ def run_compare(cmp: Comparison, out: str | Path, *, workers: int | None = None,
             t.insert(1, "controller_label", [cmp.controllers[c] for c in t["cell"]])
             tables.append(t)
     finally:
-        if client is not None:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        if close is not None:
+            close()
     table = pd.concat(tables, ignore_index=True)
     table.to_parquet(out / "compare.parquet", index=False)
     write_outputs(cmp, table, out, figures=figures, log=log)

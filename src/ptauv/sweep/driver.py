@@ -90,22 +90,36 @@ def _pin_worker(worker: Any) -> None:
     pin_to_one_core(index)
 
 
-def dask_client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
-    """(client, cluster or None): a client of the scheduler at ``scheduler``, or of a new
-    LocalCluster of ``workers`` processes (default one per core), each pinned to its core."""
+def dask_client(workers: int | None, scheduler: str | None) -> tuple[Any, Callable[[], None]]:
+    """(client, close): a client of the scheduler at ``scheduler``, or of a new LocalCluster of
+    ``workers`` processes (default one per core), each pinned to its core, whose processes
+    import nothing from the working folder (:func:`ptauv.isolation.children`, in force until
+    ``close()``, which closes the client and the cluster)."""
+    import contextlib
+
     from dask.distributed import Client, LocalCluster
+
+    from ..isolation import children
 
     if scheduler:
         try:
-            return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S), None
+            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
         except (OSError, TimeoutError, ValueError) as exc:
             raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answered within "
                              f"{SCHEDULER_TIMEOUT_S:g} s ({type(exc).__name__}: {exc}); check "
                              "the address (tcp://HOST:PORT) and that the scheduler runs") from None
+        return client, client.close
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=40)
-    client = Client(cluster)
+    stack = contextlib.ExitStack()
+    stack.enter_context(children())  # the nannies restart workers later: for the whole life
+    try:
+        cluster = stack.enter_context(contextlib.closing(LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+            silence_logs=40)))
+        client = stack.enter_context(contextlib.closing(Client(cluster)))
+    except BaseException:
+        stack.close()
+        raise
     if n <= (os.cpu_count() or 1):
         from distributed.diagnostics.plugin import WorkerPlugin
 
@@ -116,7 +130,7 @@ def dask_client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
                 _pin_worker(worker)
 
         client.register_plugin(PinWorker())
-    return client, cluster
+    return client, stack.close
 
 
 def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
@@ -179,7 +193,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
 
             own = client is None
             if own:
-                client, cluster = dask_client(workers, scheduler)
+                client, close = dask_client(workers, scheduler)
             try:
                 # a list: scattering a dict would scatter its values under its keys as names
                 payload = client.scatter([_payload(sweep)], broadcast=True)[0]
@@ -198,9 +212,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
                     bar.advance(stop - start)
             finally:
                 if own:
-                    client.close()
-                    if cluster is not None:
-                        cluster.close()
+                    close()
     except KeyboardInterrupt:
         bar.close()
         log(f"interrupted: {len(done_chunks(sweep, out))} of {len(chunks)} chunks are saved in "
