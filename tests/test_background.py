@@ -25,7 +25,8 @@ def _svg_normalised(text: str) -> str:
 
 
 def _files(root: Path) -> dict[str, bytes]:
-    skip = {"provenance.json", ".ptauv-lock"}  # (times, the process id)
+    # (times, the process id; the manifest records the files' modification times)
+    skip = {"provenance.json", ".ptauv-lock", ".ptauv-manifest.jsonl"}
     return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*"))
             if p.is_file() and p.name not in skip}
 

@@ -74,6 +74,14 @@ def test_chunks_without_fingerprint_are_refused(tmp_path):
     (d / "chunks").mkdir(parents=True)
     pd.DataFrame({"run_id": ["c00-s000000"]}).to_parquet(d / "chunks" /
                                                          "chunk-c00-s0000000.parquet")
+    # no manifest proves the chunk ptauv's: foreign (reliability issue III, item 2)
+    _refused(invoke("sweep", a, "--out", d, "--workers", "0", "--resume"), "did not write",
+             "chunks/chunk-c00-s0000000.parquet")
+    # a manifest proving its bytes (as an old ptauv's files would be once recorded): the
+    # chunk's missing fingerprint is what refuses it
+    from ptauv import ownership
+
+    ownership.record(d, [d / "chunks" / "chunk-c00-s0000000.parquet"])
     _refused(invoke("sweep", a, "--out", d, "--workers", "0", "--resume"), "no fingerprint")
 
 

@@ -133,8 +133,13 @@ def test_resume_after_interruption(small_inprocess, tmp_path):
     done = sorted(p.name for p in (out / "chunks").glob("chunk-*.parquet"))
     assert len(done) == 2 and not (out / "runs.parquet").exists()
     stamps = {p: (out / "chunks" / p).stat().st_mtime_ns for p in done}
-    # a half-written temporary file from a killed process must not count as a chunk
-    (out / "chunks" / ".chunk-c01-s0000004.parquet.tmp-999").write_bytes(b"partial")
+    # a half-written temporary file from a killed process must not count as a chunk (as
+    # ptauv writes one: announced in the directory's manifest first, then written)
+    from ptauv import ownership
+
+    tmp = out / "chunks" / ".chunk-c01-s0000004.parquet.tmp-999"
+    ownership.announce(out, tmp)
+    tmp.write_bytes(b"partial")
     with pytest.raises(SweepError, match="--resume"):
         run_sweep(sw, out, workers=0, progress=False, log=lambda s: None)
     table = run_sweep(sw, out, workers=0, progress=False, resume=True, log=lambda s: None)

@@ -21,11 +21,11 @@ from __future__ import annotations
 
 import contextlib
 import os
-import shutil
 import tempfile
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
+from . import ownership
 from .provenance import (  # noqa: F401  (re-exported: one import for commands)
     PROVENANCE,
     BudgetError,
@@ -65,6 +65,8 @@ SIGNATURES = (("sweep.json", "sweep"), ("compare.json", "compare"), ("falsify.js
               ("report.md", "reproduce"),
               ("metrics.json", "run"))
 """How the owner of a directory written before the marker existed is recognised."""
+DAMAGED_OK = ("chunk-*.parquet",)
+"""ptauv's files that ``--resume`` may find damaged (changed since written) and recomputes."""
 PTAUV_NAMES = frozenset(n for names in COMMAND_OUTPUTS.values() for n in names) | set(COMMON)
 """Every top-level name ptauv writes into an output directory."""
 
@@ -146,11 +148,15 @@ def check_dir(out: Path, command: str, *, overwrite: bool = False, resume: bool 
     if not entries:
         return
     extra = set(extra)
-    foreign = sorted(p.name for p in entries if not _ours(p.name, extra))
-    if foreign:
-        shown = ", ".join(foreign[:5]) + (", …" if len(foreign) > 5 else "")
-        raise OutputError(f"--out {out} holds files ptauv did not write ({shown}); choose a "
-                          "new or empty directory")
+    root = ownership.root_of(out) or out  # a comparison's sweep: the comparison's manifest
+    foreign = ownership.first_foreign(root, out, damaged_ok=DAMAGED_OK if resume else ())
+    if foreign is None:  # (the names too: an old manifest may list another command's files)
+        names = sorted(p.name for p in entries if not _ours(p.name, extra))
+        foreign = f"{names[0]} (not a name ptauv writes)" if names else None
+    if foreign is not None:
+        raise OutputError(f"--out {out} holds files ptauv did not write (first: {foreign}); "
+                          "ptauv never deletes or mixes with them, with or without "
+                          "--overwrite: choose a new or empty directory")
     if overwrite:
         return
     who = owner(out)
@@ -207,6 +213,7 @@ def _lock(out: Path) -> None:
 
 def release(out: Path) -> None:
     """Release this process's lock on ``out`` (the kernel does it at exit anyway)."""
+    ownership.closed(out)  # what this command wrote is in the manifest before others may write
     fd = _HELD.pop(Path(out).resolve(), None)
     if fd is not None:
         with contextlib.suppress(OSError):
@@ -224,12 +231,15 @@ def open_dir(out: Path, command: str, *, overwrite: bool = False, resume: bool =
         out.mkdir(parents=True, exist_ok=True)
         if lock:
             _lock(out)
-        extra = set(extra)
-        if overwrite:
-            for p in out.iterdir():
-                if _ours(p.name, extra) and not p.name.startswith(".ptauv-"):
-                    shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()
+        root = ownership.root_of(out)
+        nested = root is not None and root != Path(os.path.abspath(out))
+        if not nested:
+            if overwrite:  # exactly what the manifest proves ptauv's (checked just above)
+                ownership.remove_owned(out)
+            ownership.opened(out, set(COMMAND_OUTPUTS[command]) | set(COMMON) | set(extra))
         (out / MARKER).write_text(command + "\n")
+        if nested:  # (a comparison's sweep, a falsification's worst run: the parent's files)
+            ownership.wrote(out / MARKER)
     except OSError as exc:
         raise OutputError(f"--out {out} cannot be used: {exc.strerror or exc}") from None
     return out

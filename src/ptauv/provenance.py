@@ -15,6 +15,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from . import ownership
+
 PROVENANCE = "provenance.json"
 
 
@@ -115,6 +117,7 @@ def write_provenance(out: Path, *, start: str, command: Sequence[str] | None = N
     from .registry import plugin_hashes
 
     background.wait()
+    ownership.settle(out)  # what the command and its helpers wrote, before it is listed
 
     hashes: dict[str, str] = {}
     for spec in inputs:
@@ -150,6 +153,8 @@ def write_provenance(out: Path, *, start: str, command: Sequence[str] | None = N
     }
     path = Path(out) / PROVENANCE
     tmp = path.with_name(f".{PROVENANCE}.tmp")
+    ownership.announce_tmp(tmp)
     tmp.write_text(json.dumps(doc, indent=2))
     os.replace(tmp, path)
+    ownership.wrote(path)
     return path

@@ -117,10 +117,11 @@ def guard(out: Path | None, jax: bool = True, helpers: int = 0,
             raise
         text = traceback.format_exc()
         log = None
-        if out is not None and Path(out).is_dir():
+        if out is not None:  # only into a directory ptauv writes, never over a foreign file
+            from ..ownership import write_owned
+
             with contextlib.suppress(OSError):
-                log = Path(out) / "error.log"
-                log.write_text(text)
+                log = write_owned(Path(out), "error.log", text)
         if log is None or not log.is_file():
             fd, name = tempfile.mkstemp(prefix="ptauv-error-", suffix=".log")
             with open(fd, "w") as f:
@@ -128,6 +129,12 @@ def guard(out: Path | None, jax: bool = True, helpers: int = 0,
             log = Path(name)
         fail(f"internal error ({type(exc).__name__}: {exc}); this is a bug in ptauv, please "
               f"report it with the traceback saved to {log} (or rerun with --debug)", code=3)
+    finally:
+        if out is not None:  # the command is over: what it wrote goes into the manifest
+            from ..outputs import release
+
+            with contextlib.suppress(OSError):
+                release(Path(out))
 
 
 def consent(allow: bool, plugins: list[Path] | None) -> contextlib.AbstractContextManager:

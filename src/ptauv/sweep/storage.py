@@ -27,10 +27,14 @@ def chunk_path(out: Path, cell: int, start: int) -> Path:
 
 def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
     """Write through a temporary file in the same directory, then rename."""
+    from .. import ownership
+
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    ownership.announce_tmp(tmp)  # a kill may leave it: still ptauv's
     write(tmp)
     os.replace(tmp, path)
+    ownership.wrote(path)  # at once: an interrupted sweep's chunks stay provably ptauv's
 
 
 def chunk_fingerprint(path: Path) -> str | None:
