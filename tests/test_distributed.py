@@ -83,6 +83,7 @@ def test_a_mismatching_worker_is_refused_and_a_ptauv_worker_matches(tmp_path, sc
                                 scheduler, "--no-progress"])
         assert r.exit_code == 2, r.output
         assert "XLA_FLAGS" in r.output and "ptauv worker" in r.output
+        assert not (tmp_path / "bad").exists()  # the workers are checked before anything
     finally:
         plain.terminate()
         plain.wait(10)

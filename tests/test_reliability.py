@@ -264,6 +264,17 @@ def test_bad_scheduler_address(tmp_path, monkeypatch):
     r = invoke("sweep", p, "--out", tmp_path / "o", "--scheduler", "tcp://127.0.0.1:9")
     _refused(r, "--scheduler tcp://127.0.0.1:9", "no Dask scheduler answered")
     assert time.perf_counter() - t0 < 30
+    assert not (tmp_path / "o").exists()  # connected before anything is created
+    r = invoke("sweep", p, "--out", tmp_path / "o", "--scheduler", "not-an-address")
+    _refused(r, "--scheduler not-an-address", "[SCHEME://]HOST:PORT")
+    # `ptauv worker`: a malformed or unreachable address in one line, exit 2, within its
+    # --timeout (reliability issue III, item 4)
+    _refused(invoke("worker", "not-an-address"), "ptauv worker not-an-address",
+             "[SCHEME://]HOST:PORT")
+    t0 = time.perf_counter()
+    _refused(invoke("worker", "tcp://127.0.0.1:9", "--timeout", "2"),
+             "ptauv worker tcp://127.0.0.1:9", "no Dask scheduler answered")
+    assert time.perf_counter() - t0 < 10
 
 
 @pytest.mark.slow

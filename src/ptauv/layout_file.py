@@ -189,6 +189,17 @@ ThrustersTable = create_model(
     fault=(ThrusterFaultTable, Field(default_factory=ThrusterFaultTable)))
 
 
+def _unique_names(names: Any, field: str) -> None:
+    """Names identify thrusters (the failure table, ``thrusters.names``, faults): refuse a
+    name given twice, naming ``field``."""
+    seen: set[str] = set()
+    for name in names:
+        if name in seen:
+            raise ThrusterError(f"  {field} = {list(names)!r}: the name {name!r} is given "
+                                "twice; each thruster needs a name of its own")
+        seen.add(name)
+
+
 def thruster_system(raw: Any, source: str = "[thrusters]", n_dof: int = 5) -> Any:
     """The :class:`~ptauv.model.thrusters.ThrusterSystem` of a scenario's ``[thrusters]``
     table for a vehicle of ``n_dof`` DOFs (:class:`ThrusterError` naming the field)."""
@@ -208,7 +219,16 @@ def thruster_system(raw: Any, source: str = "[thrusters]", n_dof: int = 5) -> An
             lines.append(f"  {loc} = {err.get('input')!r}: {msg}")
         raise ThrusterError("\n".join(lines)) from None
     if t.layout is not None:
-        lay = load_layout(t.layout, n_dof)
+        lay = load_layout(t.layout)  # for the DOFs it declares: it must be the vehicle's
+        if lay.n_dof != n_dof:
+            fits = [n for n in layout_names() if load_layout(n).n_dof == n_dof]
+            raise ThrusterError(
+                f"  thrusters.layout = {t.layout!r}: a layout for a vehicle of {lay.n_dof} "
+                f"DOFs (its dofs = {lay.n_dof}), but this vehicle has {n_dof} DOFs; choose a "
+                f"layout whose dofs = {n_dof}"
+                + (f" (shipped: {', '.join(fits)})" if fits else "")
+                + f" or a vehicle of {lay.n_dof} DOFs"
+                + (' ([vehicle] kind = "rigid6")' if lay.n_dof == 6 else ""))
     else:
         lay = layout_from_dict({k: v for k, v in (("thruster", [e.model_dump() for e in
                                                                 t.thruster] or None),
@@ -224,6 +244,7 @@ def thruster_system(raw: Any, source: str = "[thrusters]", n_dof: int = 5) -> An
             raise ThrusterError(f"  thrusters.names = {t.names!r}: {n} names, one per thruster")
         import dataclasses
 
+        _unique_names(t.names, "thrusters.names")
         lay = dataclasses.replace(lay, names=tuple(t.names))
     priority = np.ones(n_dof) if t.priority is None else np.asarray(t.priority, dtype=float)
     kw: dict[str, Any] = {"priority": priority, "fault_aware": t.fault_aware,

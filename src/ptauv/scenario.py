@@ -206,10 +206,11 @@ def validate(data: Mapping[str, Any], source: str = "<dict>",
         if table not in data:
             continue
         if table in LAYER_CODECS:
+            veh = built.get("vehicle")
+            if veh is None:  # the vehicle's own error is the cause: a layer's would mislead
+                continue
             try:
-                veh = built.get("vehicle")
-                layers[table] = LAYER_CODECS[table][0](
-                    data[table], n_dof=5 if veh is None else type(veh).n_dof())
+                layers[table] = LAYER_CODECS[table][0](data[table], n_dof=type(veh).n_dof())
             except ThrusterError as exc:
                 errors.extend(str(exc).splitlines() if str(exc).startswith("  ")
                               else [f"  {table}: {exc}"])

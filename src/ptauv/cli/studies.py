@@ -176,12 +176,23 @@ def tune_cmd(
 def worker_cmd(
     scheduler: Annotated[str, typer.Argument(help="the Dask scheduler, e.g. tcp://10.0.0.5:8786")],
     nworkers: Annotated[int, typer.Option(help="worker processes to start", min=1)] = 1,
+    timeout: Annotated[float, typer.Option(
+        help="seconds to wait for the scheduler to answer before refusing", min=0.1,
+        max=600)] = 10.0,
 ) -> None:
     """Start Dask workers for a scheduler with ptauv's settings (XLA flags set before JAX
     starts, float64), so sweeps and comparisons computed there equal this machine's own:
-    `dask worker SCHEDULER --preload ptauv.dask_preload --nthreads 1`."""
+    `dask worker SCHEDULER --preload ptauv.dask_preload --nthreads 1`. A malformed address, or
+    one where no scheduler answers within --timeout, is refused (exit 2)."""
     import subprocess
     import sys
+
+    from ..sweep.driver import reach_scheduler
+
+    try:
+        reach_scheduler(scheduler, timeout)
+    except ValueError as exc:
+        fail(f"ptauv worker {exc}")
 
     from ..isolation import SAFE_FLAGS, child_environ
 

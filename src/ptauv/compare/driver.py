@@ -16,6 +16,7 @@ MANIFEST = "compare.json"
 
 
 def _prepare(cmp: Comparison, out: Path, resume: bool, overwrite: bool) -> None:
+    from .. import ownership
     from ..outputs import check_dir, has_outputs, open_dir
 
     check_dir(out, "compare", overwrite=overwrite, resume=True)
@@ -41,6 +42,7 @@ def _prepare(cmp: Comparison, out: Path, resume: bool, overwrite: bool) -> None:
            "controllers": list(cmp.controllers),
            "scenarios": {s.label: s.runs for s in cmp.scenarios}}
     man.write_text(json.dumps(doc, indent=2))
+    ownership.wrote(man)
 
 
 def plan(cmp: Comparison) -> dict[str, float]:
@@ -64,16 +66,36 @@ def run_compare(cmp: Comparison, out: str | Path, *, workers: int | None = None,
     ``scenarios/`` and ``provenance.json`` (last). The per-scenario sweeps live under
     ``runs/LABEL/`` (chunks, resumable as sweeps are). ``workers``/``scheduler`` as for
     :func:`ptauv.sweep.run_sweep`. Returns the per-run table."""
-    from ..outputs import check_dir, now, write_provenance
-    from ..sweep.driver import check_plan, dask_client
-    from ..sweep.storage import prepare_out
-    from .report import write_outputs
+    from ..outputs import check_dir, now
+    from ..sweep.driver import check_plan, check_workers, dask_client
 
     out = Path(out)
     start = now()
     check_dir(out, "compare", overwrite=overwrite, resume=True)
     for s in cmp.scenarios:
         check_plan(s.sweep, out / "runs" / s.label)
+    client = close = None
+    if workers != 0 or scheduler:  # connected, and the workers checked, before `out` is made
+        client, close = dask_client(workers, scheduler)
+    try:
+        if client is not None:
+            check_workers(client)
+        return _run(cmp, out, client, start, resume, overwrite, progress, figures, log)
+    finally:
+        if close is not None:
+            close()
+
+
+def _run(cmp: Comparison, out: Path, client: Any, start: str, resume: bool, overwrite: bool,
+         progress: bool, figures: bool, log: Callable[[str], None]) -> pd.DataFrame:
+    """:func:`run_compare` once the workers are checked: prepare ``out``, run every scenario's
+    sweep, write the outputs."""
+    from .. import ownership
+    from ..outputs import write_provenance
+    from ..sweep.driver import run_sweep
+    from ..sweep.storage import prepare_out
+    from .report import write_outputs
+
     _prepare(cmp, out, resume, overwrite)
     for s in cmp.scenarios:
         prepare_out(s.sweep, out / "runs" / s.label, resume=True, log=log, lock=False)
@@ -82,27 +104,20 @@ def run_compare(cmp: Comparison, out: str | Path, *, workers: int | None = None,
             path = out / "scenarios" / s.label / f"{c}.toml"
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(spec.to_toml())
-    client = close = None
-    if workers != 0 or scheduler:
-        client, close = dask_client(workers, scheduler)
+            ownership.wrote(path)  # at once: a killed comparison's files stay provably ptauv's
     tables = []
     environments: dict[str, Any] = {}
-    try:
-        from ..sweep.driver import run_sweep
 
-        for s in cmp.scenarios:
-            t = run_sweep(s.sweep, out / "runs" / s.label, resume=True, progress=progress,
-                          log=log, client=client, workers=0 if client is None else workers,
-                          summary=False, label=s.label, environments=environments)
-            if t is None:  # pragma: no cover - only with max_chunks
-                raise CompareError(f"scenario {s.label} did not complete")
-            t = t.copy()
-            t.insert(0, "scenario", s.label)
-            t.insert(1, "controller_label", [cmp.controllers[c] for c in t["cell"]])
-            tables.append(t)
-    finally:
-        if close is not None:
-            close()
+    for s in cmp.scenarios:
+        t = run_sweep(s.sweep, out / "runs" / s.label, resume=True, progress=progress,
+                      log=log, client=client, workers=0, summary=False, label=s.label,
+                      environments=environments)
+        if t is None:  # pragma: no cover - only with max_chunks
+            raise CompareError(f"scenario {s.label} did not complete")
+        t = t.copy()
+        t.insert(0, "scenario", s.label)
+        t.insert(1, "controller_label", [cmp.controllers[c] for c in t["cell"]])
+        tables.append(t)
     table = pd.concat(tables, ignore_index=True)
     table.to_parquet(out / "compare.parquet", index=False)
     write_outputs(cmp, table, out, figures=figures, log=log)

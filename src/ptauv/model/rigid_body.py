@@ -33,6 +33,8 @@ from .vehicle import Vehicle
 
 _UPPER = [(i, j) for i in range(6) for j in range(i + 1, 6)]
 _OFF = [(i, j) for i in range(6) for j in range(6) if i != j]
+_M_FIELDS = ("m", "inertia", "inertia_products", "r_g", "added_mass", "added_mass_coupling")
+"""The parameters the mass matrix M = M_RB + M_A is made of."""
 
 
 class Trig6(NamedTuple):
@@ -187,17 +189,49 @@ class RigidBody6(Vehicle):
             for i in range(np.shape(self.m)[0]):
                 jax.tree_util.tree_map(lambda a, i=i: np.asarray(a)[i], self)._validate()
             return
-        with jax.ensure_compile_time_eval():  # concrete values, even when built under a trace
-            M = np.asarray(self.M_matrix())
-            D = np.asarray(self.D_linear())
-        if not np.all(np.linalg.eigvalsh(0.5 * (M + np.swapaxes(M, -1, -2))) > 0):
-            raise ParameterError("vehicle.added_mass", np.asarray(self.added_mass),
-                                 "M = M_RB + M_A symmetric positive definite",
-                                 "the inertia including added mass must be positive")
-        if not np.all(np.linalg.eigvalsh(0.5 * (D + np.swapaxes(D, -1, -2))) > -1e-12):
-            raise ParameterError("vehicle.linear_damping", np.asarray(self.linear_damping),
-                                 "a linear damping whose symmetric part is positive "
-                                 "semidefinite", "a passive hull dissipates energy")
+        with np.errstate(all="ignore"):  # (an overflow is refused below, not warned about)
+            M, D, W, B = self._derived()
+            for what, value, fields in (
+                    ("the mass matrix M = M_RB + M_A", M, _M_FIELDS),
+                    ("the linear damping D_l", D, ("linear_damping", "linear_damping_coupling")),
+                    ("the weight m·g", W, ("m", "gravity")),
+                    ("the buoyancy ρ·g·∇", B, ("rho", "gravity", "volume"))):
+                if not np.all(np.isfinite(value)):
+                    field = self._culprit(fields)
+                    raise ParameterError(field, np.asarray(getattr(self, field)),
+                                         f"values for which {what} is finite",
+                                         "it overflows the float64 range")
+            if not np.all(np.linalg.eigvalsh(0.5 * (M + M.T)) > 0):
+                raise ParameterError("added_mass", np.asarray(self.added_mass),
+                                     "M = M_RB + M_A symmetric positive definite",
+                                     "the inertia including added mass must be positive")
+            if not np.all(np.linalg.eigvalsh(0.5 * (D + D.T)) > -1e-12):
+                diag_only = np.all(np.asarray(self.linear_damping) >= 0)
+                coupled = np.any(np.asarray(self.linear_damping_coupling) != 0)
+                field = "linear_damping_coupling" if diag_only and coupled else "linear_damping"
+                raise ParameterError(field, np.asarray(getattr(self, field)),
+                                     "a linear damping D_l whose symmetric part is positive "
+                                     "semidefinite", "a passive hull dissipates energy")
+
+    def _derived(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """M, D_l, the weight and the buoyancy as concrete arrays (also when the block is built
+        under a trace)."""
+        with jax.ensure_compile_time_eval():
+            return (np.asarray(self.M_matrix()), np.asarray(self.D_linear()),
+                    np.asarray(self.weight()), np.asarray(self.buoyancy()))
+
+    def _culprit(self, fields: tuple[str, ...]) -> str:
+        """Of ``fields``, the first whose default in place of its value makes every derived
+        quantity finite (else the first of them): the field a refusal names."""
+        import dataclasses
+
+        defaults = {f.name: f.default for f in dataclasses.fields(self)}
+        for name in fields:
+            trial = dataclasses.replace(self, **{name: defaults[name]})
+            with np.errstate(all="ignore"):
+                if all(np.all(np.isfinite(a)) for a in trial._derived()):
+                    return name
+        return fields[0]
 
     # -- matrices -------------------------------------------------------------------------
     def weight(self) -> Array:

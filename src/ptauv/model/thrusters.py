@@ -93,6 +93,12 @@ class ThrusterLayout:
             raise ThrusterError(f"a layout is for a vehicle of 5 or 6 DOFs, not {n_dof}")
         if not thrusters:
             raise ThrusterError("a layout needs at least one thruster")
+        names = [t.name for t in thrusters]
+        for j, name in enumerate(names):
+            if name in names[:j]:
+                raise ThrusterError(f"thruster {j} ({name}): the name {name!r} is also thruster "
+                                    f"{names.index(name)}'s; names identify thrusters (the "
+                                    "failure table, thrusters.names, faults): give each its own")
         cols = []
         for j, t in enumerate(thrusters):
             d = np.asarray(t.direction, dtype=float)
@@ -118,8 +124,9 @@ class ThrusterLayout:
                if abs(M6[3, j]) > roll_tol]
         if bad and n_dof == 5:
             raise ThrusterError(
-                "the layout produces a roll moment, which the 5-DOF model cannot represent: "
-                f"{', '.join(bad)}; place lateral thrusters at z = 0 and vertical ones at y = 0, "
+                "the layout produces a roll moment, but the vehicle has 5 DOFs (surge, sway, "
+                f"heave, pitch, yaw: no roll) and cannot represent it: {', '.join(bad)}; place "
+                "lateral thrusters at z = 0 and vertical ones at y = 0, "
                 "give the 5×n allocation matrix directly (matrix = [...]), or use a 6-DOF "
                 "vehicle ([vehicle] kind = \"rigid6\")")
         B = M6 if n_dof == 6 else M6[list(ROWS5)]
@@ -147,6 +154,10 @@ class ThrusterLayout:
         if lo.shape != (n,) or hi.shape != (n,):
             raise ThrusterError(f"f_min and f_max: {n} values each (one per column of matrix)")
         names = tuple(names) if names is not None else tuple(f"T{j + 1}" for j in range(n))
+        for j, name in enumerate(names):
+            if name in names[:j]:
+                raise ThrusterError(f"names: {name!r} is given twice; each thruster (column of "
+                                    "matrix) needs a name of its own")
         for j in range(n):
             _check_limits(j, names[j], lo[j], hi[j])
         return cls(B, lo, hi, names)

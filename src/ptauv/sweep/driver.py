@@ -78,6 +78,40 @@ SCHEDULER_TIMEOUT_S = 10.0
 """How long to wait for a Dask scheduler given by address before refusing."""
 
 
+SCHEMES = ("tcp", "tls", "ws", "wss")
+"""The Dask address schemes ptauv checks and connects to (``tcp://HOST:PORT`` the default)."""
+
+
+def reach_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> tuple[str, int]:
+    """(host, port) of a Dask scheduler ``address`` (``[SCHEME://]HOST:PORT``) that accepts a
+    connection within ``timeout`` seconds; a malformed or unreachable address is a
+    ``ValueError`` whose message names it and says what is allowed."""
+    import socket
+    from urllib.parse import urlsplit
+
+    text = address.strip()
+    scheme, _, rest = text.rpartition("://") if "://" in text else ("tcp", "", text)
+    shape = (f"{address}: a Dask scheduler address is [SCHEME://]HOST:PORT (e.g. "
+             f"tcp://10.0.0.5:8786; schemes {', '.join(SCHEMES)}; PORT 1-65535)")
+    if scheme not in SCHEMES or not rest:
+        raise ValueError(shape)
+    try:
+        parts = urlsplit(f"//{rest}")
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        raise ValueError(shape) from None
+    if not host or port is None or not 1 <= port <= 65535 or parts.path not in ("", "/"):
+        raise ValueError(shape)
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise ValueError(f"{address}: no Dask scheduler answered at {host}:{port} within "
+                         f"{timeout:g} s ({exc.strerror or type(exc).__name__}); check the "
+                         "address and that the scheduler runs (`dask scheduler`)") from None
+    return host, port
+
+
 def _pin_worker(worker: Any) -> None:
     """Pin a LocalCluster worker process to core ``name % ncores``: one worker per core (XLA's
     threads otherwise contend across cores)."""
@@ -102,6 +136,10 @@ def dask_client(workers: int | None, scheduler: str | None) -> tuple[Any, Callab
     from ..isolation import children
 
     if scheduler:
+        try:
+            reach_scheduler(scheduler, SCHEDULER_TIMEOUT_S)
+        except ValueError as exc:
+            raise SweepError(f"--scheduler {exc}") from None
         try:
             client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
         except (OSError, TimeoutError, ValueError) as exc:
@@ -154,13 +192,58 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
     """
     environments = {} if environments is None else environments
     from ..outputs import check_dir, now
-    from .worker import run_chunk
 
     out = Path(out)
     start_time = now()
     check_dir(out, "sweep", overwrite=overwrite, resume=True)
     check_plan(sweep, out)
-    prepare_out(sweep, out, resume, overwrite, log, lock=client is None)
+    close = None
+    if client is None and (workers != 0 or scheduler):
+        # connected, and the workers checked, before anything is created in `out`
+        client, close = dask_client(workers, scheduler)
+        lock = True
+    else:
+        lock = client is None
+    try:
+        if client is not None:
+            check_workers(client)
+        prepare_out(sweep, out, resume, overwrite, log, lock=lock)
+        return _run(sweep, out, client, resume, progress, max_chunks, log, summary, label,
+                    environments, start_time)
+    finally:
+        if close is not None:
+            close()
+
+
+def check_workers(client: Any) -> None:
+    """Refuse (:class:`SweepError`) when a worker the client has now would compute in another
+    environment than this process (:func:`ptauv.jax_config.check_environment`): asked of every
+    worker before anything is written; workers that join later are checked with each chunk."""
+    mine = environment()
+    try:
+        found = client.run(_worker_environment)
+    except (OSError, TimeoutError) as exc:
+        raise SweepError(f"the Dask workers could not be asked for their environment "
+                         f"({type(exc).__name__}: {exc})") from None
+    for address, env in sorted(found.items()):
+        try:
+            check_environment(mine, env, f"worker {address}")
+        except EnvironmentMismatch as exc:
+            raise SweepError(str(exc)) from None
+
+
+def _worker_environment() -> dict[str, Any]:
+    """In a Dask worker: what changes its results (:func:`ptauv.jax_config.environment`)."""
+    return environment()
+
+
+def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
+         max_chunks: int | None, log: Callable[[str], None], summary: bool, label: str,
+         environments: dict[str, Any], start_time: str) -> pd.DataFrame | None:
+    """:func:`run_sweep` once ``out`` is prepared: the chunks still to do, in this process
+    (no ``client``) or on the client's workers, then the table and provenance."""
+    from .worker import run_chunk
+
     fp = sweep.fingerprint()
     chunks = sweep.chunks()
     done = set(done_chunks(sweep, out))
@@ -183,7 +266,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
     try:
         if not todo:
             pass
-        elif workers == 0 and not scheduler and client is None:
+        elif client is None:
             for cell, start, stop in todo:
                 df, kept = run_chunk(sweep, cell, start, stop, keep)
                 save(cell, start, df, kept)
@@ -191,28 +274,21 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
         else:
             from dask.distributed import as_completed
 
-            own = client is None
-            if own:
-                client, close = dask_client(workers, scheduler)
-            try:
-                # a list: scattering a dict would scatter its values under its keys as names
-                payload = client.scatter([_payload(sweep)], broadcast=True)[0]
-                futs = {client.submit(_chunk_task, payload, c, s, e, keep, pure=False): (c, s, e)
-                        for c, s, e in todo}
-                mine = environment()
-                for fut in as_completed(futs):
-                    cell, start, stop = futs[fut]
-                    try:
-                        df, kept, who, env = fut.result()
-                        check_environment(mine, env, who)  # the chunk's own fingerprint
-                    except EnvironmentMismatch as exc:
-                        raise SweepError(str(exc)) from None
-                    environments[who] = env
-                    save(cell, start, df, kept)
-                    bar.advance(stop - start)
-            finally:
-                if own:
-                    close()
+            # a list: scattering a dict would scatter its values under its keys as names
+            payload = client.scatter([_payload(sweep)], broadcast=True)[0]
+            futs = {client.submit(_chunk_task, payload, c, s, e, keep, pure=False): (c, s, e)
+                    for c, s, e in todo}
+            mine = environment()
+            for fut in as_completed(futs):
+                cell, start, stop = futs[fut]
+                try:
+                    df, kept, who, env = fut.result()
+                    check_environment(mine, env, who)  # the chunk's own fingerprint
+                except EnvironmentMismatch as exc:
+                    raise SweepError(str(exc)) from None
+                environments[who] = env
+                save(cell, start, df, kept)
+                bar.advance(stop - start)
     except KeyboardInterrupt:
         bar.close()
         log(f"interrupted: {len(done_chunks(sweep, out))} of {len(chunks)} chunks are saved in "

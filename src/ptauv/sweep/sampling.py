@@ -235,8 +235,14 @@ def check_sweep(sweep: Sweep, where: str = "") -> None:
     from ..control.base import require_implementable
 
     spec, source, smp = sweep.spec, sweep.source, sweep.sample
-    for rid in spec.trajectories:
-        sweep.parse_id(rid)
+    for i, rid in enumerate(spec.trajectories):
+        try:
+            sweep.parse_id(rid)
+        except SweepError as exc:
+            raise SweepError(f"invalid sweep {source}:\n  {where}trajectories[{i}] = {rid!r}: "
+                             f"{str(exc).removeprefix(f'run id {rid!r} is ')}; allowed c00-"
+                             f"s000000 to c{len(sweep.cells) - 1:02d}-s{spec.runs - 1:06d}"
+                             ) from None
     try:
         check_initial_lengths(smp, sweep.base, where)
     except ParameterError as exc:
