@@ -276,11 +276,15 @@ def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def resolve(data: dict[str, Any], where: Path | None, seen: tuple[str, ...] = ()
-            ) -> tuple[dict[str, Any], list[str], list[str]]:
+def resolve(data: dict[str, Any], where: Path | None, seen: tuple[str, ...] = (),
+            source: str = "<dict>") -> tuple[dict[str, Any], list[str], list[str]]:
     """Merge ``base`` chains; returns the merged mapping, the plugins of the whole chain
     (resolved to absolute paths for files) and the input files read (``preset:NAME`` for
-    presets), for provenance."""
+    presets), for provenance. ``source`` names ``data``'s file in a refusal (each file of the
+    chain is named for its own ``base`` and ``plugins``)."""
+    def refuse(line: str) -> ScenarioError:
+        return ScenarioError(f"invalid scenario {source}:\n  {line}")
+
     data = copy.deepcopy(data)
     thr = data.get("thrusters")
     if isinstance(thr, dict) and isinstance(thr.get("layout"), str) and where is not None:
@@ -289,7 +293,7 @@ def resolve(data: dict[str, Any], where: Path | None, seen: tuple[str, ...] = ()
             data["thrusters"] = {**thr, "layout": str(cand)}
     plugins = data.pop("plugins", [])
     if not (isinstance(plugins, list) and all(isinstance(p, str) for p in plugins)):
-        raise ScenarioError(f"plugins = {plugins!r}: a list of module names or .py paths")
+        raise refuse(f"plugins = {plugins!r}: a list of module names or .py paths")
     try:
         plugins = registry.load_plugins(plugins, where)
     except registry.RegistryError as exc:
@@ -300,9 +304,9 @@ def resolve(data: dict[str, Any], where: Path | None, seen: tuple[str, ...] = ()
     if base is None:
         return data, plugins, files
     if not isinstance(base, str):
-        raise ScenarioError(f"base = {base!r} is invalid: allowed a preset name or a file path")
+        raise refuse(f"base = {base!r}: allowed a preset name or a file path")
     if base in seen:
-        raise ScenarioError(f"base = '{base}' forms a cycle: {' -> '.join(seen + (base,))}")
+        raise refuse(f"base = '{base}' forms a cycle: {' -> '.join(seen + (base,))}")
     cand = (where / base) if where is not None else Path(base)
     if base in preset_names():
         parent = tomllib.loads(preset_text(base))
@@ -313,9 +317,11 @@ def resolve(data: dict[str, Any], where: Path | None, seen: tuple[str, ...] = ()
         parent_dir = cand.parent
         files.append(str(cand))
     else:
-        raise ScenarioError(f"base = '{base}' is neither a preset ({', '.join(preset_names())}) "
-                            f"nor a file")
-    parent, parent_plugins, parent_files = resolve(parent, parent_dir, seen + (base,))
+        raise refuse(f"base = '{base}' is neither a preset ({', '.join(preset_names())}) "
+                     "nor a file")
+    parent, parent_plugins, parent_files = resolve(
+        parent, parent_dir, seen + (base,), f"preset '{base}'" if parent_dir is None
+        else str(cand))
     merged = merge(parent, data)
     changes = set(data) - {"name", "schema_version", "simulation", "metrics"}
     if not own_description and changes:  # it describes the base, not this file's changes
@@ -332,7 +338,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<dict>",
     importing the plugins the mapping (or its base chain) names — ``True``, or the paths of the
     allowed files (:func:`ptauv.registry.allow_plugins`); without it they are refused."""
     with registry.allow_plugins(allow_plugins):
-        merged, plugins, files = resolve(dict(data), where)
+        merged, plugins, files = resolve(dict(data), where, source=source)
     spec = validate(merged, source, tuple(plugins))
     return dataclasses.replace(spec, inputs=tuple(dict.fromkeys(list(inputs) + files)))
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from collections.abc import Mapping
+import re
+from collections.abc import Callable, Mapping
 from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, create_model
@@ -149,6 +150,18 @@ def pydantic_lines(exc: ValidationError, prefix: tuple[str, ...], cls: type | No
             msg = "must be a finite number"
         lines.append(f"  {path} = {err.get('input')!r}: {msg}{extra}")
     return lines
+
+
+def rekey(message: str, prefix: Callable[[str], str | None]) -> str:
+    """``message`` with the first key of each error line (``  KEY = …``, ``  KEY.sub: …``)
+    replaced by ``prefix(KEY)`` where that is not None: a block's or a scenario's keys as the
+    enclosing file writes them (``controller.kp`` → ``controllers.pd.kp`` in a compare file)."""
+    out = []
+    for line in message.splitlines():
+        m = re.match(r"^  ([A-Za-z_]\w*)(?=[.\[ :=])", line)
+        new = prefix(m.group(1)) if m else None
+        out.append(f"  {new}{line[m.end(1):]}" if m and new is not None else line)
+    return "\n".join(out)
 
 
 def param_line(exc: ParameterError, prefix: str) -> str:

@@ -40,7 +40,7 @@ from ..scenario import (
     parse_scenario,
     validate,
 )
-from ..schema import Strict
+from ..schema import Strict, rekey
 from ..study import (
     Precision,
     StudyHeader,
@@ -226,8 +226,10 @@ def compare_from_dict(raw: dict[str, Any], source: str = "<dict>",
             scn_spec = parse_scenario({**data, "simulation": simulation},
                                       f"{source}: scenarios.{s_label}", where,
                                       inputs=(source,))
-        except ScenarioError as exc:
-            raise CompareError(str(exc)) from None
+        except ScenarioError as exc:  # the keys as this file writes them
+            raise CompareError(rekey(str(exc), lambda k, e=entry: f"scenarios.{s_label}.{k}"
+                                     if k in e else f"common.{k}" if k in spec.common
+                                     else None)) from None
         scn_dict = scn_spec.to_dict()
         cells = []
         for c_label, table in ctrl.items():
@@ -236,7 +238,8 @@ def compare_from_dict(raw: dict[str, Any], source: str = "<dict>",
                 cell = validate(d, f"{source}: controllers.{c_label} in scenarios.{s_label}",
                                 scn_spec.plugins)
             except ScenarioError as exc:
-                raise CompareError(str(exc)) from None
+                raise CompareError(rekey(str(exc), lambda k, c=c_label: f"controllers.{c}"
+                                         if k == "controller" else None)) from None
             cells.append(Cell({"controller": c_label},
                               dataclasses.replace(cell, inputs=scn_spec.inputs)))
         sample = sample_section(meta.sample, scn_spec.scenario, source, "compare file",
