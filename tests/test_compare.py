@@ -147,8 +147,9 @@ def test_resume_and_refusals(small, tmp_path):
 @pytest.mark.parametrize("patch,fragment,field", [
     ("seed = 3", "seed = -3", "seed"),
     ('from = "case1_ic1_pd"', 'from = "no_such_preset"', "controllers.pd.from"),
-    ("kp = [4.0, 4.0, 4.0, 4.0, 4.0]", "kp = [4.0, -1.0, 4.0, 4.0, 4.0]", "controller.kp"),
-    ('kind = "pd"\n', 'kind = "nope"\n', "controller.kind"),
+    ("kp = [4.0, 4.0, 4.0, 4.0, 4.0]", "kp = [4.0, -1.0, 4.0, 4.0, 4.0]",
+     "controllers.pd_slow.kp"),  # the key as the file writes it
+    ('kind = "pd"\n', 'kind = "nope"\n', "controllers.pd_slow.kind"),
     ("runs = 3", "runs = 0", "scenarios.mc.runs"),
     ("half_width = [0.2, 0.2, 0.05, 0.05, 0.05]", "half_width = [0.2, 0.2, 0.05, 1.6, 0.05]",
      "scenarios.mc.sample.initial.half_width"),

@@ -249,8 +249,8 @@ COMPARE_CANDIDATES = [
     (("scenarios", "mc", "sample", "fault", "k", "high", 1), True, "scenarios.mc.sample"),
     (("scenarios", "mc", "sample", "oops"), {}, "scenarios.mc.sample.oops"),
     (("scenarios", "nominal", "base"), "no_such", "no_such"),
-    (("controllers", "pd", "kp"), [True] * 5, "controller.kp"),
-    (("controllers", "pd", "kind"), "nope", "controller.kind"),
+    (("controllers", "pd", "kp"), [True] * 5, "controllers.pd.kp"),  # as the file writes it
+    (("controllers", "pd", "kind"), "nope", "controllers.pd.kind"),
     (("controllers", "smc", "from"), 3, "controllers.smc.from"),
 ]
 

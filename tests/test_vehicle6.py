@@ -63,7 +63,7 @@ def test_bluerov2_layout_ranks_and_attainability():
 
 
 def test_a_rolling_layout_is_refused_on_the_5dof_vehicle_only():
-    with pytest.raises(ScenarioError, match="roll moment.*rigid6"):
+    with pytest.raises(ScenarioError, match="thrusters.layout.*6 DOFs.*5 DOFs.*rigid6"):
         parse_scenario({"base": "case1_ic1_tc15", "name": "x", "actuator": {
             "fault": {"k": [0.0] * 5, "tau_a": [0.0] * 5}}, "observer": {"kind": "ptsmo"},
             "thrusters": {"layout": ROV}})

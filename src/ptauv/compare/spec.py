@@ -227,7 +227,7 @@ def compare_from_dict(raw: dict[str, Any], source: str = "<dict>",
                                       f"{source}: scenarios.{s_label}", where,
                                       inputs=(source,))
         except ScenarioError as exc:  # the keys as this file writes them
-            raise CompareError(rekey(str(exc), lambda k, e=entry: f"scenarios.{s_label}.{k}"
+            raise CompareError(rekey(str(exc), lambda k, e=entry, s=s_label: f"scenarios.{s}.{k}"
                                      if k in e else f"common.{k}" if k in spec.common
                                      else None)) from None
         scn_dict = scn_spec.to_dict()
