@@ -188,10 +188,18 @@ def test_example_compare_file_is_valid():
 
 
 @pytest.mark.slow
-def test_dask_localcluster_equals_inprocess(small, tmp_path):
+def test_dask_localcluster_equals_inprocess(small, tmp_path, monkeypatch):
     """Several scenarios on one Dask client (a scattered dict payload once collided across
-    scenarios and hung the third)."""
+    scenarios and hung the third); run from a folder holding stdlib-named modules, which the
+    cluster's worker imports none of (reliability issue III, item 1)."""
+    from helpers import imported, plant_markers
+
     cmp, tmp, table = small
+    folder, markers = tmp_path / "archive", tmp_path / "markers"
+    folder.mkdir()
+    plant_markers(folder, markers)
+    monkeypatch.chdir(folder)
     t = run_compare(cmp, tmp_path / "d", workers=1, progress=False, figures=False,
                     log=lambda s: None)
     pd.testing.assert_frame_equal(t, table)
+    assert imported(markers) == []

@@ -108,40 +108,29 @@ def _ptauv(args: list[str], cwd: Path, module: bool = False) -> subprocess.Compl
 
 @pytest.mark.slow
 def test_commands_import_nothing_from_the_working_folder(hostile):
-    """``python -m ptauv run`` (its figure helper; the parent too) and the console script's
-    ``sweep`` and ``compare`` on their default LocalCluster."""
+    """``python -m ptauv run``: its figure helper, and the parent itself. The LocalCluster
+    workers of sweeps and comparisons (the library's ``run_sweep`` and ``run_compare``, which
+    the commands call) are checked the same way in ``tests/test_registry.py`` and
+    ``tests/test_compare.py``, ``ptauv worker`` in ``tests/test_distributed.py``."""
     folder, markers = hostile
     r = _ptauv(["run", "case1_ic1_tc15", "--out", "o", "--t-final", "0.2", "--figures", "png"],
                folder, module=True)
     assert r.returncode == 0, r.stderr
     assert (folder / "o" / "figures").is_dir()
-    (folder / "s.toml").write_text('name = "iso"\nbase = "case1_ic1_tc15"\nruns = 2\n'
-                                   'chunk_size = 1\nt_final = 0.2\n')
-    r = _ptauv(["sweep", "s.toml", "--out", "s", "--workers", "2", "--no-progress"], folder)
-    assert r.returncode == 0, r.stderr
-    (folder / "c.toml").write_text('t_final = 0.2\n[controllers.pd]\nkind = "pd"\n'
-                                   '[scenarios.a]\nbase = "case1_ic1_tc15"\n')
-    r = _ptauv(["compare", "c.toml", "--out", "c", "--workers", "2", "--no-progress",
-                "--no-figures"], folder)
-    assert r.returncode == 0, r.stderr
     assert imported(markers) == []
 
 
 @pytest.mark.slow
 def test_the_library_api_starts_clean_processes_too(hostile, tmp_path):
-    """A script elsewhere, run from the folder: ``run_sweep`` on a LocalCluster and the figure
-    helpers of ``ptauv.background`` (a spawn child's ``-c`` start would put the folder first)."""
+    """A script elsewhere, run from the folder: the figure helpers of ``ptauv.background``
+    (a spawn child's ``-c`` start would put the folder first on its path)."""
     folder, markers = hostile
     script = tmp_path / "study.py"
     script.write_text(textwrap.dedent("""\
         from pathlib import Path
         from ptauv import background
-        from ptauv.sweep import load_sweep, run_sweep
 
         if __name__ == "__main__":
-            Path("s.toml").write_text('name = "iso"\\nbase = "case1_ic1_tc15"\\nruns = 2\\n'
-                                      'chunk_size = 1\\nt_final = 0.2\\n')
-            run_sweep(load_sweep("s.toml"), "s", workers=2, progress=False)
             with background.background(1):
                 background.call(Path.write_text, Path("helper.txt"), "written by a helper")
             print("done")

@@ -113,8 +113,17 @@ def test_plugin_controller_through_the_cli(tmp_path):
 
 
 @pytest.mark.slow
-def test_plugin_controller_through_a_sweep_grid_on_two_workers(tmp_path):
+def test_plugin_controller_through_a_sweep_grid_on_two_workers(tmp_path, monkeypatch):
+    from helpers import imported, plant_markers
+
     from ptauv.sweep import load_sweep, run_sweep
+
+    # run from a folder holding stdlib-named modules: the LocalCluster's worker processes (the
+    # library API's run_sweep) import none of them (reliability issue III, item 1)
+    folder, markers = tmp_path / "archive", tmp_path / "markers"
+    folder.mkdir()
+    plant_markers(folder, markers)
+    monkeypatch.chdir(folder)
 
     p = tmp_path / "grid.toml"
     p.write_text(textwrap.dedent(f"""
@@ -141,6 +150,7 @@ def test_plugin_controller_through_a_sweep_grid_on_two_workers(tmp_path):
     inproc = run_sweep(load_sweep(p), tmp_path / "in", workers=0, progress=False,
                        log=lambda s: None)
     np.testing.assert_array_equal(inproc["settling_overall_s"], table["settling_overall_s"])
+    assert imported(markers) == []
 
 
 def test_entry_point_plugins_are_loaded(monkeypatch):

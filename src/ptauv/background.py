@@ -298,12 +298,16 @@ def figure(fn: F) -> F:
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        pool = _POOL.get()
-        if pool is None:
-            return fn(*args, **kwargs)
+        from . import ownership
+
         bound = sig.bind(*args, **kwargs)
         bound.apply_defaults()
         paths = written(bound.arguments["path"], bound.arguments["formats"])
+        if bound.arguments["formats"]:
+            ownership.pending(*paths)  # a kill while they are drawn leaves them ptauv's
+        pool = _POOL.get()
+        if pool is None:
+            return fn(*args, **kwargs)
         pool.submit(wrapper, args, kwargs)
         return paths
 

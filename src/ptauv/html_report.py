@@ -19,6 +19,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from . import ownership
+
 INSTALL_HINT = ("report.html not written: the explorable report needs plotly "
                 "(pip install 'ptauv[report]')")
 """What the study commands print, once, without plotly."""
@@ -142,7 +144,7 @@ class Page:
                f"<script type=\"text/javascript\">{get_plotlyjs()}</script></head><body>"
                + "\n".join(self.parts)
                + f"<script>{_SORT_JS}</script></body></html>")
-        path = Path(path)
+        path = ownership.pending(Path(path))
         path.write_text(doc, encoding="utf-8")  # a name the output policy knows (no temp file)
         return path
 

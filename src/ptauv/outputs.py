@@ -150,9 +150,6 @@ def check_dir(out: Path, command: str, *, overwrite: bool = False, resume: bool 
     extra = set(extra)
     root = ownership.root_of(out) or out  # a comparison's sweep: the comparison's manifest
     foreign = ownership.first_foreign(root, out, damaged_ok=DAMAGED_OK if resume else ())
-    if foreign is None:  # (the names too: an old manifest may list another command's files)
-        names = sorted(p.name for p in entries if not _ours(p.name, extra))
-        foreign = f"{names[0]} (not a name ptauv writes)" if names else None
     if foreign is not None:
         raise OutputError(f"--out {out} holds files ptauv did not write (first: {foreign}); "
                           "ptauv never deletes or mixes with them, with or without "

@@ -33,8 +33,9 @@ from pathlib import Path
 
 MANIFEST = ".ptauv-manifest.jsonl"
 BOOKKEEPING = ".ptauv-"
-"""Names starting with this at a directory's top level are ptauv's bookkeeping (marker, lock,
-manifest): never outputs, never foreign, never removed by ``--overwrite``."""
+"""Files whose names start with this are ptauv's bookkeeping (marker, lock, manifest): never
+outputs, never foreign; ``--overwrite`` removes them only from a folder ptauv made that holds
+nothing else."""
 SLACK_NS = 2_000_000_000
 """How much older than the command's start a new file may look and still be adopted by
 :func:`record_new` (file-system timestamps are coarser than the clock)."""
@@ -145,14 +146,14 @@ def announce(root: Path, path: Path) -> None:
 
 
 def _entries(root: Path, d: Path) -> list[os.DirEntry]:
-    """The entries of ``d`` in name order, ``root``'s own bookkeeping left out."""
+    """The entries of ``d`` in name order, ptauv's bookkeeping left out (the marker, lock and
+    manifest of ``root``, and of a comparison's sweep directories inside it)."""
     try:
         entries = sorted(os.scandir(d), key=lambda e: e.name)
     except OSError:
         return []
-    if os.path.abspath(d) == os.path.abspath(root):
-        entries = [e for e in entries if not e.name.startswith(BOOKKEEPING)]
-    return entries
+    return [e for e in entries if not (e.name.startswith(BOOKKEEPING)
+                                       and e.is_file(follow_symlinks=False))]
 
 
 def _nested_root(e: os.DirEntry) -> bool:
@@ -251,6 +252,12 @@ def _remove_in(root: Path, d: Path, known: dict[str, Entry]) -> bool:
                 inner = True
             else:
                 inner = _remove_in(root, sub, known)
+                if known.get(rel, Entry("")).kind == "dir":  # ptauv's folder: its bookkeeping
+                    left = list(os.scandir(sub))
+                    if all(b.name.startswith(BOOKKEEPING) and b.is_file(follow_symlinks=False)
+                           for b in left):
+                        for b in left:
+                            os.unlink(b.path)
             if inner or known.get(rel, Entry("")).kind == "dir":
                 with contextlib.suppress(OSError):
                     sub.rmdir()
@@ -338,6 +345,19 @@ def announce_tmp(path: Path) -> None:
         root = root_of(path)
         if root is not None:
             announce(root, Path(path))
+
+
+def pending(*paths: Path) -> Path:
+    """Announce the files ptauv is about to write at ``paths`` (inside an opened directory; a
+    no-op elsewhere), so that a kill while it writes them leaves files still provably ptauv's
+    (to be replaced by ``--resume`` or ``--overwrite``); they are recorded with their hashes
+    when the command settles. Returns the first path, for ``pending(p).write_text(…)``."""
+    with _MUTEX:
+        for p in paths:
+            root = root_of(p)
+            if root is not None:
+                announce(root, Path(p))
+    return Path(paths[0])
 
 
 def settle(path: Path) -> None:

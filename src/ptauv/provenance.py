@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from . import ownership
+from .phases import reached
 
 PROVENANCE = "provenance.json"
 
@@ -117,6 +118,7 @@ def write_provenance(out: Path, *, start: str, command: Sequence[str] | None = N
     from .registry import plugin_hashes
 
     background.wait()
+    reached("provenance.write", str(Path(out).name))
     ownership.settle(out)  # what the command and its helpers wrote, before it is listed
 
     hashes: dict[str, str] = {}

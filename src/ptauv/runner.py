@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__, background
+from . import __version__, background, ownership
 from .result_io import series, write_result_files
 from .scenario import ScenarioSpec
 from .sim.config import SimConfig
@@ -109,6 +109,7 @@ def write_results(results: Sequence[RunResult], out: Path) -> None:
     """DIR/results/NAME.nc and NAME.csv for each run (by a helper process inside
     :func:`ptauv.background.background`)."""
     for r in results:
+        ownership.pending(*(out / "results" / f"{r.name}.{ext}" for ext in ("nc", "csv")))
         background.call(write_result_files, r.ds, out / "results", r.name)
 
 
@@ -120,7 +121,7 @@ def write_metrics(case: str, results: Sequence[RunResult], out: Path,
         doc.update(extra)
     path = out / "metrics.json"
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=2, allow_nan=False))
+    ownership.pending(path).write_text(json.dumps(doc, indent=2, allow_nan=False))
     return path
 
 

@@ -4,6 +4,7 @@ printed as written), the error guard (exit codes, ``docs/errors.md``) and common
 from __future__ import annotations
 
 import contextlib
+import os
 import tempfile
 import traceback
 from collections.abc import Iterator
@@ -113,6 +114,13 @@ def guard(out: Path | None, jax: bool = True, helpers: int = 0,
     except _anticipated() as exc:
         fail(str(exc))
     except Exception as exc:
+        code, text = write_failure(exc, out) if isinstance(exc, OSError) else (None, "")
+        if code is not None and not _STATE["debug"]:
+            fail(text, code=code)
+        if type(exc).__name__ == "KilledWorker" and not _STATE["debug"]:
+            fail(f"the Dask workers kept dying while computing a chunk ({exc}); the chunks "
+                 "finished so far are saved: rerun with --resume once the workers are healthy "
+                 "(a worker's memory, `ptauv worker`'s log)", code=EXIT_WORKERS_LOST)
         if _STATE["debug"]:
             raise
         text = traceback.format_exc()
@@ -135,6 +143,39 @@ def guard(out: Path | None, jax: bool = True, helpers: int = 0,
 
             with contextlib.suppress(OSError):
                 release(Path(out))
+
+
+EXIT_WRITE_FAILED = 4
+"""An output file could not be written: the disk (or a quota, or a file-size limit) is full."""
+EXIT_OUT_LOST = 5
+"""The output directory vanished, or stopped being writable, while the command wrote it."""
+EXIT_WORKERS_LOST = 6
+"""Dask workers died while computing (and kept dying on a retry)."""
+_FULL = ("ENOSPC", "EFBIG", "EDQUOT")
+_LOST = ("ENOENT", "EACCES", "EROFS", "EPERM", "ENOTDIR", "ESTALE")
+
+
+def write_failure(exc: OSError, out: Path | None) -> tuple[int | None, str]:
+    """(exit code, message) for an ``OSError`` raised while a command wrote its outputs: a
+    full disk (:data:`EXIT_WRITE_FAILED`), an output directory that vanished or became
+    read-only (:data:`EXIT_OUT_LOST`); (None, "") for any other (an internal error)."""
+    import errno as errno_
+
+    name = errno_.errorcode.get(exc.errno or -1, "")
+    where = exc.filename or "an output file"
+    why = f"{exc.strerror or exc} ({name})" if name else str(exc)
+    resume = "; rerun with --resume to complete it (sweep, compare)"
+    if name in _FULL:
+        return EXIT_WRITE_FAILED, (f"cannot write {where}: {why}. Nothing half-written is "
+                                   f"kept; free space (or raise the limit), then run the command "
+                                   f"again{resume}")
+    if name in _LOST and out is not None and (not Path(out).is_dir()
+                                              or not os.access(out, os.W_OK | os.X_OK)):
+        return EXIT_OUT_LOST, (f"the output directory {out} vanished or is no longer writable "
+                               f"(writing {where}: {why}); what it holds is incomplete (no "
+                               "provenance.json): restore it, then run the command again"
+                               f"{resume}")
+    return None, ""
 
 
 def consent(allow: bool, plugins: list[Path] | None) -> contextlib.AbstractContextManager:

@@ -37,6 +37,9 @@ def sweep_cmd(
     overwrite: OverwriteOpt = False,
     allow_plugins: AllowPluginsOpt = False,
     plugin: PluginOpt = None,
+    figures: Annotated[bool, typer.Option(
+        help="write the summary's figures and report.html (--no-figures: summary.md's tables "
+             "alone)")] = True,
 ) -> None:
     """Monte Carlo sweep: chunked vmapped batches on Dask, resumable Parquet results, summary."""
     with guard(out, study=True), consent(allow_plugins, plugin):
@@ -62,7 +65,7 @@ def sweep_cmd(
              f"{human(p['chunk_memory'])} of memory per chunk and {human(p['disk'])} of "
              "results")
         table = run_sweep(sw, out, workers=workers, scheduler=scheduler, resume=resume,
-                          overwrite=overwrite, progress=progress, log=say)
+                          overwrite=overwrite, progress=progress, log=say, figures=figures)
         if table is not None:
             from ..sweep.report import within_fraction
 

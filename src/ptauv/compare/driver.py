@@ -92,8 +92,9 @@ def _run(cmp: Comparison, out: Path, client: Any, start: str, resume: bool, over
     sweep, write the outputs."""
     from .. import ownership
     from ..outputs import write_provenance
+    from ..phases import reached
     from ..sweep.driver import run_sweep
-    from ..sweep.storage import prepare_out
+    from ..sweep.storage import atomic_write, prepare_out
     from .report import write_outputs
 
     _prepare(cmp, out, resume, overwrite)
@@ -119,7 +120,8 @@ def _run(cmp: Comparison, out: Path, client: Any, start: str, resume: bool, over
         t.insert(1, "controller_label", [cmp.controllers[c] for c in t["cell"]])
         tables.append(t)
     table = pd.concat(tables, ignore_index=True)
-    table.to_parquet(out / "compare.parquet", index=False)
+    reached("table.write", out.name)
+    atomic_write(out / "compare.parquet", lambda p: table.to_parquet(p, index=False))
     write_outputs(cmp, table, out, figures=figures, log=log)
     write_provenance(out, start=start, inputs=[cmp.source] if Path(cmp.source).is_file() else [],
                      seeds={"seed": cmp.spec.seed}, extra={"compare_fingerprint": cmp.fingerprint,

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .. import ownership
 from ..frames import dofs_in_table
 from ..outputs import md_table
 
@@ -222,10 +223,11 @@ def write_outputs(cmp: Any, table: pd.DataFrame, out: Path, figures: bool = True
            for s in cmp.scenarios}
     table = add_derived(table, tol)
     agg = aggregate(table, controllers, scenarios)
-    agg.to_csv(out / "table.csv", index=False)
+    agg.to_csv(ownership.pending(out / "table.csv"), index=False)
     results = table_cells(agg)  # table.md, report.md and report.html
     md = "\n".join(md_table(*results[:2])) + "\n"
-    (out / "table.md").write_text(f"# Comparison `{cmp.spec.name}`\n\n" + md + _legend())
+    ownership.pending(out / "table.md").write_text(f"# Comparison `{cmp.spec.name}`\n\n" + md
+                                                   + _legend())
     figs = make_figures(cmp, table, out) if figures else []
     L = [f"# Comparison `{cmp.spec.name}`\n"]
     if cmp.spec.description:
@@ -256,7 +258,7 @@ def write_outputs(cmp: Any, table: pd.DataFrame, out: Path, figures: bool = True
         L.append("## Figures\n")
         for p in figs:
             L.append(f"![{p.stem}]({p.relative_to(out).as_posix()})\n")
-    (out / "report.md").write_text("\n".join(L))
+    ownership.pending(out / "report.md").write_text("\n".join(L))
     from ..html_report import INSTALL_HINT, available
 
     if available():

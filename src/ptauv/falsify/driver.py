@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import ownership
 from ..outputs import md_table
 from .search import CMAES, Problem, objective
 from .spec import Falsification
@@ -170,7 +171,7 @@ def run_falsify(fz: Falsification, out: Path, *, overwrite: bool = False,
     out = open_dir(out, "falsify", overwrite=overwrite)
     res = search(fz, log)
     prob: Problem = res["problem"]
-    pd.DataFrame(res["rows"]).to_csv(out / "history.csv", index=False)
+    pd.DataFrame(res["rows"]).to_csv(ownership.pending(out / "history.csv"), index=False)
     best = res["search_best"]
     mc = res["mc_best"]
     worst_from = "search"
@@ -183,7 +184,7 @@ def run_falsify(fz: Falsification, out: Path, *, overwrite: bool = False,
         fz.base, name=f"{fz.spec.name}_worst", scenario=scn,
         description=f"worst case found by ptauv falsify {fz.spec.name} ({worst_from}): "
         f"{fz.spec.objective.kind} = {w['objective']:.6g}")
-    (out / "worst.toml").write_text(spec.to_toml())
+    ownership.pending(out / "worst.toml").write_text(spec.to_toml())
     rerun = run_and_write(load_scenario(out / "worst.toml"),
                           open_dir(out / "worst", "run", lock=False),
                           figures=("png",) if figures else ())
@@ -203,10 +204,10 @@ def run_falsify(fz: Falsification, out: Path, *, overwrite: bool = False,
         "falsified": bool(fz.spec.objective.kind == "robustness" and w["objective"] > 0),
         "timing": res["timing"],
     }
-    (out / "falsify.json").write_text(json.dumps(summary, indent=2, default=float))
+    ownership.pending(out / "falsify.json").write_text(json.dumps(summary, indent=2, default=float))
     methods, coordinates = method_rows(summary), coordinate_rows(summary)  # .md and .html
     report = _report(fz, summary, methods, coordinates)
-    (out / "report.md").write_text(report)
+    ownership.pending(out / "report.md").write_text(report)
     from ..html_report import INSTALL_HINT, available
 
     if available():

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
+from .. import __version__, ownership
 from ..outputs import now, write_provenance
 from .case1 import CASE1_EXTRA_RUNS, CASE1_PAPER_RUNS, case1_report, reproduce_case1, run_case1
 from .case2 import CASE2_REFERENCE, CASE2_RUNS, case2_report, reproduce_case2, run_case2
@@ -30,10 +30,10 @@ def reproduce_all(out: Path, t_final: float | None = None, progress: bool = True
     for case, cr in runs.items():
         parts.append(reports[case](cr.by, cr.figures, cr.out,
                                    Report(level=1, prefix=f"{case}/")).text().removesuffix("\n"))
-    (out / "report.md").write_text("\n\n".join(parts) + "\n")
+    ownership.pending(out / "report.md").write_text("\n\n".join(parts) + "\n")
     doc = {"case": "all", "ptauv_version": __version__,
            "cases": {case: cr.doc for case, cr in runs.items()}}
-    (out / "metrics.json").write_text(json.dumps(doc, indent=2, allow_nan=False))
+    ownership.pending(out / "metrics.json").write_text(json.dumps(doc, indent=2, allow_nan=False))
     write_provenance(out, start=start, inputs=[f"preset:{n}" for n in presets("all")])
     log(f"wrote {out / 'report.md'} and {out / 'metrics.json'}")
     return doc

@@ -32,6 +32,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .. import ownership
+
 PRESET = "bluerov2_heavy"
 BASELINES = ("pd", "pid", "bl_smc", "nftsmc", "stsmc")
 CONTROLLERS: dict[str, Any] = {
@@ -223,7 +225,7 @@ def write_report(rows: pd.DataFrame, out: Path, t_final: float,
     """report.md and bluerov2.csv (``scan``: :func:`tc_scan`'s table)."""
     out.mkdir(parents=True, exist_ok=True)
     rows = rows.assign(outcome=[_outcome(r) for _, r in rows.iterrows()])
-    rows.to_csv(out / "bluerov2.csv", index=False)
+    rows.to_csv(ownership.pending(out / "bluerov2.csv"), index=False)
     L = ["# The paper's predefined-time claims on the BlueROV2 Heavy\n",
          f"Preset `{PRESET}` (docs/bluerov2.md): 6-DOF rigid body of von Benzon et al. (2022), "
          "eight T200 thrusters at 16 V (allocation on the 6×8 matrix, fault-blind except in "
@@ -268,4 +270,4 @@ def write_report(rows: pd.DataFrame, out: Path, t_final: float,
                  f"{'—' if not np.isfinite(st) else f'{st:.3g}'} | "
                  f"{r['peak_thrust_N']:.1f} | {r['box_saturation']:.3f} | "
                  f"{r['allocation_short']:.3f} | {r['chattering']:.3g} |")
-    (out / "report.md").write_text("\n".join(L) + "\n")
+    ownership.pending(out / "report.md").write_text("\n".join(L) + "\n")

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import ownership
 from ..outputs import now, write_provenance
 from ..runner import RunResult, progress, run_spec, with_horizon, write_metrics, write_results
 from ..scenario import ScenarioSpec, load_scenario
@@ -89,7 +90,7 @@ def reproduce(case: str, names: Sequence[str], figures: Callable[..., dict[str, 
     extra = {"reference_case1": by[reference].metrics} if reference else None
     doc_path = write_metrics(case, results, out, extra)
     path = out / "report.md"
-    path.write_text(report(by, figs, out, Report()).text())
+    ownership.pending(path).write_text(report(by, figs, out, Report()).text())
     write_provenance(out, start=start, inputs=[i for s in specs for i in s.inputs])
     log(f"wrote {doc_path}, {path} and {len(figs)} figures under {out}")
     return CaseRun(by, figs, json.loads(doc_path.read_text()), out)

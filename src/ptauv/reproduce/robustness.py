@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .. import ownership
 from ..model.sensors import default_sigma
 
 CONTROLLERS = {"pt_smc": "case1_ic1_tc15", "pt_backstepping": "case2_ic1_tc15",
@@ -145,7 +146,7 @@ def write_report(rows: pd.DataFrame, out: Path, t_final: float) -> None:
     from ..plots.studies import robustness_curves
 
     out.mkdir(parents=True, exist_ok=True)
-    rows.to_csv(out / "robustness.csv", index=False)
+    rows.to_csv(ownership.pending(out / "robustness.csv"), index=False)
     figs = [robustness_curves(rows, axis, xlabel, METRICS, out / "figures" / f"robustness_{axis}")
             for axis, xlabel in AXES if not rows[rows["axis"] == axis].empty]
     L = ["# Robustness of the predefined-time claims\n",
@@ -184,4 +185,4 @@ def write_report(rows: pd.DataFrame, out: Path, t_final: float) -> None:
     L.append("\n## Figures\n")
     for p in figs:
         L.append(f"![{p.stem}]({p.relative_to(out).as_posix()})\n")
-    (out / "robustness.md").write_text("\n".join(L) + "\n")
+    ownership.pending(out / "robustness.md").write_text("\n".join(L) + "\n")

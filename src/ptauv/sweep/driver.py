@@ -12,6 +12,7 @@ from typing import Any
 import pandas as pd
 
 from ..jax_config import EnvironmentMismatch, check_environment, environment
+from ..phases import reached
 from .sampling import Sweep, sweep_from_dict
 from .spec import SweepError
 from .storage import atomic_write, done_chunks, prepare_out, read_table, write_chunk
@@ -175,8 +176,8 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, overwrite: bool = False,
               progress: bool = True, max_chunks: int | None = None,
               log: Callable[[str], None] = print, client: Any = None, summary: bool = True,
-              label: str = "sweep", environments: dict[str, Any] | None = None
-              ) -> pd.DataFrame | None:
+              label: str = "sweep", environments: dict[str, Any] | None = None,
+              figures: bool = True) -> pd.DataFrame | None:
     """Run (or resume) a sweep into ``out``; returns the final table, or None if stopped early.
 
     ``workers=0`` runs the chunks in this process; ``workers=N`` starts a LocalCluster of N
@@ -184,9 +185,10 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
     ``client``: a Dask client to use (kept open: ``ptauv compare`` runs several sweeps on one).
     ``resume`` continues this sweep's results in ``out``; ``overwrite`` replaces ptauv outputs
     there. ``max_chunks`` stops after that many new chunks (used to test interruption).
-    ``summary``: write summary.md (``compare`` writes its own report); ``label`` names the
-    progress bar. Every chunk computed by a Dask worker carries the worker's environment, which
-    must equal this process's in what changes results (:func:`ptauv.jax_config.
+    ``summary``: write summary.md (``compare`` writes its own report), with its figures and
+    report.html unless ``figures=False``; ``label`` names the progress bar. Every chunk
+    computed by a Dask worker carries the worker's environment, which must equal this
+    process's in what changes results (:func:`ptauv.jax_config.
     check_environment`; a mismatch is a :class:`SweepError`); ``environments`` collects them
     (worker → environment; written to provenance).
     """
@@ -208,11 +210,36 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
         if client is not None:
             check_workers(client)
         prepare_out(sweep, out, resume, overwrite, log, lock=lock)
-        return _run(sweep, out, client, resume, progress, max_chunks, log, summary, label,
-                    environments, start_time)
+        return _run(sweep, out, client, resume, progress, max_chunks, log,
+                    summary and ("figures" if figures else "tables"), label, environments,
+                    start_time)
     finally:
         if close is not None:
             close()
+
+
+class _Workers:
+    """The Dask workers of a sweep: says once when one of them left while chunks were computed
+    (it died or was stopped; the scheduler computes its chunks again on the others)."""
+
+    def __init__(self, client: Any, log: Callable[[str], None]) -> None:
+        self.client, self.log = client, log
+        self.known = self._now()
+        self.gone: set[str] = set()
+
+    def _now(self) -> set[str]:
+        try:
+            return set(self.client.scheduler_info()["workers"])
+        except Exception:  # noqa: BLE001  (a scheduler that does not answer: nothing to say)
+            return set()
+
+    def check(self) -> None:
+        now = self._now()
+        for w in sorted(self.known - now - self.gone):
+            self.gone.add(w)
+            self.log(f"worker {w} left while the sweep ran (it died or was stopped): the "
+                     "chunks it held are computed again on the other workers")
+        self.known |= now
 
 
 def check_workers(client: Any) -> None:
@@ -238,7 +265,7 @@ def _worker_environment() -> dict[str, Any]:
 
 
 def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
-         max_chunks: int | None, log: Callable[[str], None], summary: bool, label: str,
+         max_chunks: int | None, log: Callable[[str], None], summary: str | bool, label: str,
          environments: dict[str, Any], start_time: str) -> pd.DataFrame | None:
     """:func:`run_sweep` once ``out`` is prepared: the chunks still to do, in this process
     (no ``client``) or on the client's workers, then the table and provenance."""
@@ -258,9 +285,11 @@ def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
     def save(cell: int, start: int, df: pd.DataFrame, kept: dict[str, Any]) -> None:
         from ..sim.results import to_netcdf
 
+        reached("chunk.computed", f"{out.name}/c{cell:02d}-s{start:07d}")
         for rid, ds in kept.items():
             atomic_write(out / "trajectories" / f"{rid}.nc", lambda p, ds=ds: to_netcdf(ds, p))
         write_chunk(out, cell, start, df, fp)
+        reached("chunk.written", f"{out.name}/c{cell:02d}-s{start:07d}")
 
     bar = _Bar(len(todo), sum(c[2] - c[1] for c in todo), progress, label)
     try:
@@ -268,6 +297,7 @@ def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
             pass
         elif client is None:
             for cell, start, stop in todo:
+                reached("chunk.start", f"{out.name}/c{cell:02d}-s{start:07d}")
                 df, kept = run_chunk(sweep, cell, start, stop, keep)
                 save(cell, start, df, kept)
                 bar.advance(stop - start)
@@ -279,8 +309,10 @@ def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
             futs = {client.submit(_chunk_task, payload, c, s, e, keep, pure=False): (c, s, e)
                     for c, s, e in todo}
             mine = environment()
+            workers = _Workers(client, log)
             for fut in as_completed(futs):
                 cell, start, stop = futs[fut]
+                workers.check()
                 try:
                     df, kept, who, env = fut.result()
                     check_environment(mine, env, who)  # the chunk's own fingerprint
@@ -355,15 +387,18 @@ def sweep(path: str | Path, out: str | Path, **kwargs: Any) -> pd.DataFrame | No
 
 
 def finalize(sweep: Sweep, out: Path, log: Callable[[str], None] = print,
-             summary: bool = True) -> pd.DataFrame:
-    """Concatenate the chunks in order into runs.parquet (+ CSV) and write the summary."""
+             summary: bool | str = True) -> pd.DataFrame:
+    """Concatenate the chunks in order into runs.parquet (+ CSV) and write the summary
+    (``summary``: True or ``"figures"``, with its figures; ``"tables"``, without; False:
+    none)."""
     table = read_table(sweep, out)
+    reached("table.write", str(out.name))
     atomic_write(out / "runs.parquet", lambda p: table.to_parquet(p, index=False))
     atomic_write(out / "runs.csv", lambda p: table.to_csv(p, index=False))
     if summary:
         from .report import write_summary
 
-        write_summary(sweep, table, out, log=log)
+        write_summary(sweep, table, out, log=log, figures=summary != "tables")
         log(f"wrote {out / 'runs.parquet'} ({len(table)} runs) and {out / 'summary.md'}")
     return table
 

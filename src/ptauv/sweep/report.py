@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .. import ownership
 from ..frames import dofs_in_table
 from ..outputs import md_table
 from ..plots.sweep import dependence, ratio_histogram, saturation
@@ -38,15 +39,17 @@ def _within(sub: pd.DataFrame) -> str:
     return f"{frac:.3f} [{lo:.3f}, {hi:.3f}]"
 
 
-def write_summary(sweep: Any, table: pd.DataFrame, out: Path, log: Any = print) -> Path:
-    """DIR/summary.md with figures under DIR/figures/, and (with plotly) DIR/report.html."""
+def write_summary(sweep: Any, table: pd.DataFrame, out: Path, log: Any = print,
+                  figures: bool = True) -> Path:
+    """DIR/summary.md with figures under DIR/figures/, and (with plotly) DIR/report.html;
+    ``figures=False``: summary.md alone (its tables)."""
     out = Path(out)
     grid_cols = [c for c in table.columns if c.startswith("grid_")]
     figs = {
         "ratio": ratio_histogram(table, out / "figures" / "settling_ratio_hist"),
         "dependence": dependence(table, out / "figures" / "fraction_vs_parameters", grid_cols),
         "saturation": saturation(table, out / "figures" / "saturation"),
-    }
+    } if figures else {}
     ok = table["status"] == 0
     dofs = dofs_in_table(table.columns)
     L = [f"# Sweep `{sweep.spec.name}`\n"]
@@ -85,17 +88,19 @@ def write_summary(sweep: Any, table: pd.DataFrame, out: Path, log: Any = print) 
         r = table[f"max_tau_c_{d}"].to_numpy(dtype=float) / table[f"tau_max_{d}"].to_numpy()
         L.append(f"| {d} | {np.mean(f > 0):.3f} | {np.nanmean(f):.4f} | {np.nanmax(f):.4f} | "
                  f"{np.nanmedian(r):.2f} |")
-    L.append("\n## Figures\n")
+    L.append("\n## Figures\n" if figs else "")
     for key, p in figs.items():
         L.append(f"![{key}]({p.relative_to(out).as_posix()})\n")
     L.append("The per-run table is `runs.parquet` (and `runs.csv`): sampled parameters, SPEC "
              "section 9 metrics per DOF, `status` (0 ok, 1 non-finite, 2 pitch limit), "
              "`fail_time` and `fail_quantity`.\n")
-    path = out / "summary.md"
+    path = ownership.pending(out / "summary.md")
     path.write_text("\n".join(L))
     from ..html_report import INSTALL_HINT, available
 
-    if available():
+    if not figures:
+        pass
+    elif available():
         from .report_html import write_html
 
         names = {c: f"{c}: {cell_label(sub.iloc[0], grid_cols)}"

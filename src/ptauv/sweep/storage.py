@@ -4,6 +4,7 @@ concatenation of the chunks in (cell, sample) order, identical to an uninterrupt
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from collections.abc import Callable
@@ -28,12 +29,21 @@ def chunk_path(out: Path, cell: int, start: int) -> Path:
 def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
     """Write through a temporary file in the same directory, then rename."""
     from .. import ownership
+    from ..phases import reached
 
-    path.parent.mkdir(parents=True, exist_ok=True)
+    # the folder itself only (its parent, the output directory, was made by open_dir): a
+    # vanished output directory is an error here, never silently made again
+    path.parent.mkdir(exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     ownership.announce_tmp(tmp)  # a kill may leave it: still ptauv's
-    write(tmp)
-    os.replace(tmp, path)
+    try:
+        write(tmp)
+        reached("file.tmp", path.name)
+        os.replace(tmp, path)
+    except BaseException:  # a full disk, a vanished folder, Ctrl-C: nothing half-written kept
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
     ownership.wrote(path)  # at once: an interrupted sweep's chunks stay provably ptauv's
 
 

@@ -22,6 +22,7 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
+from .. import ownership
 from .cost import COST_TERMS, Objective
 from .spec import Tuning, gains_of, split_fields, theta0
 
@@ -74,8 +75,8 @@ def run_tune(tn: Tuning, out: Path, *, overwrite: bool = False, figures: bool = 
         for which, theta in (("paper", th0), ("tuned", best_th)):
             rows.append({"set": set_name, "gains": which, **obj.report(theta)})
     table = pd.DataFrame(rows)
-    table.to_csv(out / "table.csv", index=False)
-    pd.DataFrame(hist).to_csv(out / "history.csv", index=False)
+    table.to_csv(ownership.pending(out / "table.csv"), index=False)
+    pd.DataFrame(hist).to_csv(ownership.pending(out / "history.csv"), index=False)
     tuned = {k: float(v) for k, v in gains_of(train.ctrl0, tn.names, jnp.asarray(best_th),
                                                train.obs0).items()}
     base = tn.sweep.base
@@ -91,7 +92,7 @@ def run_tune(tn: Tuning, out: Path, *, overwrite: bool = False, figures: bool = 
         owner = base.scenario.observer if k.startswith("observer.") else base.scenario.controller
         return float(np.asarray(getattr(owner, k.split(".", 1)[-1])))
 
-    (out / "preset.toml").write_text(preset.to_toml())
+    ownership.pending(out / "preset.toml").write_text(preset.to_toml())
     summary = {"name": sp.name, "base": sp.base, "controller": ctrl.kind,
                "tuned": list(tn.names), "gains_paper": {k: paper_value(k) for k in tuned},
                "gains_tuned": tuned, "bound_s": {"paper": base.scenario.controller.bound(),
@@ -99,9 +100,9 @@ def run_tune(tn: Tuning, out: Path, *, overwrite: bool = False, figures: bool = 
                "table": rows, "wall_s": wall,
                "seconds_per_gradient": float(np.median(t_iter[1:])) if len(t_iter) > 1
                else math.nan, "compile_s": t_iter[0]}
-    (out / "tune.json").write_text(json.dumps(summary, indent=2, default=float))
-    (out / "table.md").write_text(_table_md(table))
-    (out / "report.md").write_text(_report(summary, table))
+    ownership.pending(out / "tune.json").write_text(json.dumps(summary, indent=2, default=float))
+    ownership.pending(out / "table.md").write_text(_table_md(table))
+    ownership.pending(out / "report.md").write_text(_report(summary, table))
     if figures:
         tune_history(pd.DataFrame(hist), out / "figures" / "cost")
     write_provenance(out, start=start, inputs=[tn.source, *base.inputs],
