@@ -256,9 +256,9 @@ def test_small_sweep_pads_to_its_size_and_bad_ids(tmp_path):
 
 
 def test_bad_scheduler_address(tmp_path, monkeypatch):
-    from ptauv.sweep import driver
+    from ptauv.sweep import cluster
 
-    monkeypatch.setattr(driver, "SCHEDULER_TIMEOUT_S", 2.0)
+    monkeypatch.setattr(cluster, "SCHEDULER_TIMEOUT_S", 2.0)
     p = _write(tmp_path / "s.toml", SWEEP.format(seed=1))
     t0 = time.perf_counter()
     r = invoke("sweep", p, "--out", tmp_path / "o", "--scheduler", "tcp://127.0.0.1:9")

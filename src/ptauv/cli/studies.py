@@ -190,7 +190,7 @@ def worker_cmd(
     import subprocess
     import sys
 
-    from ..sweep.driver import reach_scheduler
+    from ..sweep.cluster import reach_scheduler
 
     try:
         reach_scheduler(scheduler, timeout)

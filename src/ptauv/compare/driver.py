@@ -67,7 +67,8 @@ def run_compare(cmp: Comparison, out: str | Path, *, workers: int | None = None,
     ``runs/LABEL/`` (chunks, resumable as sweeps are). ``workers``/``scheduler`` as for
     :func:`ptauv.sweep.run_sweep`. Returns the per-run table."""
     from ..outputs import check_dir, now
-    from ..sweep.driver import check_plan, check_workers, dask_client
+    from ..sweep.cluster import check_workers, dask_client
+    from ..sweep.driver import check_plan
 
     out = Path(out)
     start = now()
