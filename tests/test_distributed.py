@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -36,11 +38,28 @@ def _start(args: list[str], env: dict[str, str], cwd: Path | None = None) -> sub
                             stderr=subprocess.DEVNULL, cwd=cwd)
 
 
-def _wait_for_worker(address: str, timeout: float = 60.0) -> None:
+def _wait_for_worker(address: str, timeout: float = 60.0, n: int = 1) -> None:
     from dask.distributed import Client
 
     with Client(address, timeout=timeout) as c:
-        c.wait_for_workers(1, timeout=timeout)
+        c.wait_for_workers(n, timeout=timeout)
+
+
+def _kill_a_busy_worker(address: str, killed: list[str], timeout: float = 60.0) -> None:
+    """SIGKILL the first worker seen computing a task; its address goes into ``killed``."""
+    from dask.distributed import Client
+
+    with Client(address, timeout=timeout) as c:
+        pids = c.run(os.getpid)
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            busy = [w for w, keys in c.processing().items() if keys and w in pids]
+            if busy:
+                time.sleep(0.2)  # inside the chunk (its compile, its loop)
+                os.kill(pids[busy[0]], signal.SIGKILL)
+                killed.append(busy[0])
+                return
+            time.sleep(0.05)
 
 
 @pytest.fixture()
@@ -90,15 +109,24 @@ def test_a_mismatching_worker_is_refused_and_a_ptauv_worker_matches(tmp_path, sc
     # started from a folder holding stdlib-named modules (an unpacked archive): neither
     # `python -m ptauv worker`, nor the dask worker it starts, nor that one's worker process
     # imports them (reliability issue III, item 1)
-    folder, markers = tmp_path / "archive", tmp_path / "markers"
+    folder, markers, killed = tmp_path / "archive", tmp_path / "markers", []
     folder.mkdir()
     plant_markers(folder, markers)
-    matching = _start(["-m", "ptauv", "worker", scheduler], {**os.environ}, cwd=folder)
+    matching = _start(["-m", "ptauv", "worker", scheduler, "--nworkers", "2"], {**os.environ},
+                      cwd=folder)
     try:
-        _wait_for_worker(scheduler)
+        _wait_for_worker(scheduler, n=2)
+        # one of the two workers is killed (SIGKILL) while it computes a chunk: the sweep
+        # finishes on the other (or on the one its nanny restarts), says so, and equals the
+        # in-process sweep bit for bit (reliability issue III, item 5)
+        killer = threading.Thread(target=_kill_a_busy_worker, args=(scheduler, killed))
+        killer.start()
         r = runner.invoke(app, ["sweep", str(sw), "--out", str(tmp_path / "dist"), "--scheduler",
                                 scheduler, "--no-progress", "--overwrite"])
+        killer.join(60)
         assert r.exit_code == 0, r.output
+        assert killed, "no worker was busy to be killed"
+        assert f"worker {killed[0]} left while the sweep ran" in " ".join(r.output.split())
     finally:
         matching.terminate()
         matching.wait(20)
