@@ -3,7 +3,12 @@ recorded with ptauv 0.1.0 before the design refactor (tests/data/regression/, 20
 logged every 0.1 s; 10 s of the sweep runs); the baseline presets added in 0.3.0 against values
 recorded with 0.3.0 (``presets_v0.3.0.npz``, same format); the BlueROV2 Heavy presets added in
 0.7.0 (6-DOF, eight thrusters) against values recorded with 0.7.0 (``presets_v0.7.0.npz``, 10 s
-logged every 0.1 s: their compile dominates, and 10 s covers the approach and settling).
+logged every 0.1 s: their compile dominates, and 10 s covers the approach and settling). The
+presets with the ``ptsmo`` observer (``case1_ic1_tc15_ptsmo`` and every BlueROV2 preset) are
+recorded again with 0.8.0 (``presets_v0.8.0.npz``): its switching term's sign is discretised
+implicitly since (``ptauv.control.pt.switch``), which removed an observer bias that rounding
+chose (reliability issue III, item 6: η moved by at most 9.7e-5 m, F_r by 0.36 N, no settling
+time moved; the table is in ``docs/decisions.md``, "Switching terms").
 
 The refactor itself reproduced them bit for bit. The flat loop carry of 0.2.0 (one state
 vector instead of one per component, for speed) changes the fusion of the RK4 arithmetic and so
@@ -29,8 +34,11 @@ _V010 = np.load(ROOT / "data" / "regression" / "presets_v0.1.0.npz")
 _V030 = np.load(ROOT / "data" / "regression" / "presets_v0.3.0.npz")  # presets added in 0.3.0
 _P070 = ROOT / "data" / "regression" / "presets_v0.7.0.npz"  # BlueROV2 presets, 0.7.0
 _V070 = np.load(_P070) if _P070.is_file() else {}  # missing: test_every_preset_is_covered fails
+_P080 = ROOT / "data" / "regression" / "presets_v0.8.0.npz"  # ptsmo presets, 0.8.0
+_V080 = np.load(_P080) if _P080.is_file() else {}
 DATA = {**{k: f[k] for f in (_V010, _V030) for k in f.files},
-        **{k: _V070[k] for k in getattr(_V070, "files", [])}}
+        **{k: _V070[k] for k in getattr(_V070, "files", [])},
+        **{k: _V080[k] for k in getattr(_V080, "files", [])}}
 VARS = ("eta", "nu", "tau_c", "tau_sat", "F_r", "f_l")
 HORIZON = {"bluerov2": 10.0}
 """Recorded horizon [s] per preset family (default 20 s)."""

@@ -163,7 +163,9 @@ class DiscreteController:
         y = jnp.asarray(measurement)
         n = y.shape[-1] // 2
         ref = self.model.lift_reference(tuple(jnp.asarray(r) for r in reference), None)
-        return from_state(jnp.asarray(t, dtype=float), y[:n], y[n:], ref)
+        # the observer and controller states are integrated in sub-steps of period/substeps
+        return from_state(jnp.asarray(t, dtype=float), y[:n], y[n:], ref,
+                          dt=jnp.asarray(self.period, dtype=float) / self.substeps)
 
     def init(self, measurement: Array, reference: Any, t: Array | float = 0.0) -> DiscreteState:
         """The state at the first sample t (default 0 s)."""

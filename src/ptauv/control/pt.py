@@ -108,6 +108,25 @@ def sig(x: Array, a: Array | float) -> Array:
     return jnp.sign(x) * abs_pow(x, a)
 
 
+def switch(x: Array, band: Array | float) -> Array:
+    """The sign of a switching term, discretised implicitly: proj_[−1, 1](x / band), or
+    sign(x) where ``band`` is 0 (continuous time).
+
+    For ẋ = … − L·s, s ∈ Sgn(x), integrated with step h, the implicit (set-valued) Euler step
+    selects s = proj_[−1, 1](x̃ / (h L)), x̃ the state the rest of the step would reach
+    (Acary & Brogliato, "Implicit Euler numerical scheme and chattering-free implementation of
+    sliding mode systems", Systems & Control Letters 59, 2010): inside the band |x| ≤ h L the
+    selection is the equivalent control that brings x to 0 in one step, instead of ±1 chosen by
+    the sign of a rounding residue. Evaluated at each RK4 stage with ``band`` = h L, the term is
+    continuous (Lipschitz, constant 1/band), so a result no longer depends on the last bit of
+    its inputs; outside the band it is sign(x) exactly, and as h → 0 it tends to sign(x)
+    (``docs/decisions.md``, "Switching terms")."""
+    band = jnp.asarray(band, dtype=jnp.result_type(x))
+    positive = band > 0
+    safe = jnp.where(positive, band, 1.0)
+    return jnp.where(positive, jnp.clip(x / safe, -1.0, 1.0), jnp.sign(x))
+
+
 def sig_pair(x: Array, p: Array | float) -> tuple[Array, Array, Array]:
     """(sig^{1−p}(x), sig^{1+p}(x), |x|^p) from a single power evaluation."""
     ax = jnp.abs(x)

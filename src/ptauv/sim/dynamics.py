@@ -53,8 +53,8 @@ def signals(scn: Scenario, t: Array, eta: Array, nu: Array) -> Signals:
     return _signals(t, eta, nu, *_sources(scn, t, eta)[:2])
 
 
-def _signals(t: Array, eta: Array, nu: Array, tr: Any, ref: Any) -> Signals:
-    return from_state(t, eta, nu, ref, tr)
+def _signals(t: Array, eta: Array, nu: Array, tr: Any, ref: Any, dt: float = 0.0) -> Signals:
+    return from_state(t, eta, nu, ref, tr, dt)
 
 
 def initial_state(scn: Scenario) -> LoopState:
@@ -70,7 +70,8 @@ def initial_state(scn: Scenario) -> LoopState:
 
 
 def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any = (),
-                held: Command | None = None) -> tuple[LoopState, dict[str, Array]]:
+                held: Command | None = None, dt: float = 0.0
+                ) -> tuple[LoopState, dict[str, Array]]:
     """d X / dt and the logged signals at (t, X).
 
     Continuous-time control (``held`` is ``None``): the controller and the observer are
@@ -83,6 +84,8 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any =
     over ground (:mod:`ptauv.model.currents`). ``meas``: the held measurement (with
     ``scn.sensors``): the controller and the observer see it instead of the state
     (:mod:`ptauv.model.sensors`); the plant and the logged ``eta_e`` use the true state.
+    ``dt``: the integration step [s] the controller and observer see (:attr:`Signals.dt`; 0:
+    continuous time, e.g. a python-control or SciPy integrator).
     """
     veh, act = scn.vehicle, scn.actuator
     # what the controller and observer compute with: the vehicle, or their model of it
@@ -94,10 +97,10 @@ def closed_loop(scn: Scenario, t: Array, X: LoopState, vc: Any = (), meas: Any =
         tr, ref, d = _sources(scn, t, eta)
         nu_g = ground_velocity(tr, nu, vc) if current else nu
         if scn.sensors is None:
-            sig = _signals(t, eta, nu_g, tr, ref)
+            sig = _signals(t, eta, nu_g, tr, ref, dt)
         else:  # the controller and observer see the measurement
             n = eta.shape[-1]
-            sig = _signals(t, meas[:n], meas[n:], trig(meas[:n]), ref)
+            sig = _signals(t, meas[:n], meas[n:], trig(meas[:n]), ref, dt)
     thr_logs: dict[str, Array] = {}
     if held is None:
         tau_max = jnp.asarray(act.tau_max)

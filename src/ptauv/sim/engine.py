@@ -127,7 +127,7 @@ def simulate_pure(scn: Scenario, cfg: SimConfig, mi: online.MetricInputs | None 
     @jax.jit  # traced and lowered once however often it is called; XLA inlines it
     @partial(trig_mode, time_arg=1)
     def rhs(s_: Scenario, t: Array, x: Array, **kw: Any) -> tuple[Array, dict[str, Array]]:
-        dX, o = closed_loop(s_, t, unravel(x), **kw)
+        dX, o = closed_loop(s_, t, unravel(x), dt=dt, **kw)
         return ravel_pytree(dX)[0], o
 
     def advance_one(s_: Scenario, k: Array, x: Array, hold: Any, vc: Any, meas: Any) -> Array:

@@ -12,7 +12,7 @@ from ...model.params import VehicleParams
 from ...model.plant import nominal_forces
 from ...registry import register
 from ..base import Observer
-from ..pt import pt_term
+from ..pt import pt_term, switch
 from ..signals import Signals
 
 
@@ -47,6 +47,9 @@ class PTSMObserver(Observer):
                          tau_sat: Array, f_l_true: Array) -> dict[str, Array]:
         e = veh.M_mul(sig_.nu) - st["p_hat"]
         c = 5.0 ** (self.p_o / 2.0)
-        v = self.k_o * e + pt_term(e, self.T_o, self.p_o, c) + self.L_o * jnp.sign(e)
+        # the switching term's sign, discretised implicitly over the step (pt.switch): a
+        # held or stage-wise sign(e) has spurious fixed points picked by rounding
+        v = (self.k_o * e + pt_term(e, self.T_o, self.p_o, c)
+             + self.L_o * switch(e, sig_.dt * self.L_o))
         return {"p_hat": tau_sat - nominal_forces(veh, sig_.tr, sig_.nu) + v,
                 "F_r": (v - st["F_r"]) / self.T_lp}
