@@ -203,6 +203,22 @@ def test_a_vanished_or_read_only_output_folder_has_its_own_code(tmp_path, monkey
     assert r.exit_code == 5, r.output
     assert "vanished or is no longer writable" in r.output and str(out) in r.output
     assert "Traceback" not in r.output
+    # a file system remounted read-only (as root, where permissions do not stop writes, the
+    # error is injected; elsewhere the folder's write permission is also removed below)
+    out1, calls[:] = tmp_path / "o1", []
+
+    def remounted(path, write):
+        calls.append(path.name)
+        if len(calls) == 3:
+            raise OSError(30, "Read-only file system", str(path))
+        return real(path, write)
+
+    monkeypatch.setattr(storage, "atomic_write", remounted)
+    r = runner.invoke(app, ["sweep", str(sw), "--out", str(out1), "--workers", "0",
+                            "--no-progress", "--no-figures"])
+    assert r.exit_code == 5, r.output
+    assert "Read-only file system (EROFS)" in r.output and "Traceback" not in r.output
+    assert not (out1 / "provenance.json").exists()
     if os.geteuid() == 0:  # root writes into read-only folders: nothing more to check here
         return
     out2 = tmp_path / "o2"

@@ -152,7 +152,10 @@ EXIT_OUT_LOST = 5
 EXIT_WORKERS_LOST = 6
 """Dask workers died while computing (and kept dying on a retry)."""
 _FULL = ("ENOSPC", "EFBIG", "EDQUOT")
-_LOST = ("ENOENT", "EACCES", "EROFS", "EPERM", "ENOTDIR", "ESTALE")
+_READ_ONLY = ("EROFS", "EACCES", "EPERM")
+"""Errors that say by themselves that the output directory is no longer writable."""
+_LOST = ("ENOENT", "ENOTDIR", "ESTALE")
+"""Errors that mean the output directory vanished, when it is indeed gone."""
 
 
 def write_failure(exc: OSError, out: Path | None) -> tuple[int | None, str]:
@@ -169,8 +172,10 @@ def write_failure(exc: OSError, out: Path | None) -> tuple[int | None, str]:
         return EXIT_WRITE_FAILED, (f"cannot write {where}: {why}. Nothing half-written is "
                                    f"kept; free space (or raise the limit), then run the command "
                                    f"again{resume}")
-    if name in _LOST and out is not None and (not Path(out).is_dir()
-                                              or not os.access(out, os.W_OK | os.X_OK)):
+    inside = out is not None and (exc.filename is None or os.path.abspath(
+        str(exc.filename)).startswith(os.path.abspath(out)))
+    gone = out is not None and (not Path(out).is_dir() or not os.access(out, os.W_OK | os.X_OK))
+    if inside and (name in _READ_ONLY or (name in _LOST and gone)):
         return EXIT_OUT_LOST, (f"the output directory {out} vanished or is no longer writable "
                                f"(writing {where}: {why}); what it holds is incomplete (no "
                                "provenance.json): restore it, then run the command again"
