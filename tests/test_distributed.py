@@ -49,7 +49,9 @@ def _kill_a_busy_worker(address: str, killed: list[str], timeout: float = 60.0) 
     """SIGKILL the first worker seen computing a task; its address goes into ``killed``."""
     from dask.distributed import Client
 
-    with Client(address, timeout=timeout) as c:
+    # not the default client: closed while the sweep's client is open, it would restore the
+    # dask config to what it was when it was made, under the sweep's feet
+    with Client(address, timeout=timeout, set_as_default=False) as c:
         pids = c.run(os.getpid)
         deadline = time.time() + timeout
         while time.time() < deadline:
