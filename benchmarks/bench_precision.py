@@ -43,7 +43,7 @@ DEPENDENT = ("final_err", "rms_after", "max_after", "obs_err", "tv_", "total_var
 
 
 _UNCHECKED = ("import sys, ptauv.sim.precision as p; p.refusal = lambda scn, cfg: None; "
-              "from ptauv.cli import main; sys.argv[0] = 'ptauv'; main()")
+              "from ptauv.cli import console; sys.argv[0] = 'ptauv'; console()")
 """The CLI with the float32 loop's refusals switched off (in this process only: workers 0), to
 measure the combinations it refuses (the shipped comparison's Levant differentiator under
 sampled control)."""

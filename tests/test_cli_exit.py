@@ -66,3 +66,15 @@ def test_the_command_refuses_and_shows_as_before():
                             env={**os.environ, "PTAUV_FAST_EXIT": fast}).stdout
              for fast in ("1", "0")]
     assert shown[0] == shown[1] and "schema_version = 1" in shown[0]
+
+
+def test_main_called_from_python_returns_the_status():
+    """``ptauv.cli.main()`` from a script or a notebook returns its exit status; only the
+    console entry point (``ptauv.cli.console``) ends the process (design issue III, item 4)."""
+    r = _python("""
+        from ptauv.cli import main
+        print("status", main(["scenarios"]), main(["run", "no_such_preset"]))
+        print("still here")
+        """)
+    assert r.returncode == 0, r.stderr
+    assert "status 0 2" in r.stdout and "still here" in r.stdout

@@ -71,10 +71,11 @@ def command(out, *extra, kill=None, log=None):
             os.environ["PTAUV_PHASE_LOG"] = str(log)
         sys.argv = ["ptauv", kind, str(spec), "--out", str(out), "--workers", "0",
                     "--no-progress", "--no-figures", *extra]
+        code = 99
         try:
-            ptauv.cli.main()
+            code = ptauv.cli.main()
         finally:
-            os._exit(99)
+            os._exit(code if isinstance(code, int) else 1)
     _, status = os.waitpid(pid, 0)
     return -os.WTERMSIG(status) if os.WIFSIGNALED(status) else os.WEXITSTATUS(status)
 

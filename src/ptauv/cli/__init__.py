@@ -13,17 +13,26 @@ from __future__ import annotations
 from . import commands, studies  # noqa: F401  (they register their commands on the app)
 from .common import app
 
-__all__ = ["app", "leave", "main"]
+__all__ = ["app", "console", "leave", "main"]
 
 
-def main() -> None:
-    """The ``ptauv`` command: the app, then :func:`leave` with its exit status."""
-    code: int | str | None = 0
+def main(args: list[str] | None = None) -> int | str | None:
+    """Run the ``ptauv`` command with ``args`` (default: the process's arguments) and return
+    its exit status (0 done, 1 diverged, 2 refused, 3 internal error, … — ``docs/errors.md``;
+    a string is a message Python would print with status 1). Returns to the caller: a script or
+    a notebook may call it; only :func:`console` ends the process."""
     try:
-        app()
+        app(args=args)
     except SystemExit as exc:
-        code = exc.code
-    leave(code)
+        return exc.code
+    return 0
+
+
+def console() -> None:
+    """The console entry point (the ``ptauv`` script, ``python -m ptauv``): :func:`main`, then
+    :func:`leave` with its status — the process ends early, after its output is flushed and its
+    exit handlers (helper processes' included) have run."""
+    leave(main())
 
 
 def leave(code: int | str | None) -> None:
@@ -61,4 +70,4 @@ def leave(code: int | str | None) -> None:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    main()
+    console()

@@ -7,6 +7,6 @@ import sys
 if __name__ == "__main__":
     _cwd = os.path.realpath(os.getcwd())
     sys.path[:] = [p for p in sys.path if p not in ("", ".") and os.path.realpath(p) != _cwd]
-    from . import main
+    from . import console
 
-    main()
+    console()
