@@ -1,37 +1,45 @@
 """What ptauv wrote into an output directory, proven rather than guessed from names.
 
-Every output directory a command opens (:func:`ptauv.outputs.open_dir`) keeps a manifest,
-``DIR/.ptauv-manifest.jsonl``, beside its marker: one JSON line per thing ptauv wrote there —
-a file with its size, SHA-256 and modification time, a directory, or the name of a temporary
-file it is about to write — appended as it goes (a chunk, the sweep manifest, a scenario file:
-at once; figures and result files: when the command ends, by :func:`record_new`), so that an
-interrupted command's files are accounted for up to its last finished write. A later line for
-the same path replaces the earlier one; a torn last line (a kill while appending) is ignored.
+Every output directory a command opens (:func:`ptauv.outputs.open_dir`) keeps a manifest
+(:mod:`ptauv.manifest`) beside its marker, appended as ptauv writes: a chunk, the sweep
+manifest, a scenario file at once; every other result file announced before it is written
+(:func:`pending`) and recorded with its hash when the command settles (:func:`settle`, also on
+an error or Ctrl-C), so that an interrupted command's files stay accounted for.
 
 A file is **ptauv's** when the manifest names its path (relative to the directory, reached
-without following a symbolic link) with the same size and SHA-256; a directory, when it is
-named as one; a temporary file, when its name was announced. Everything else — a symbolic link,
-a file the manifest does not name or whose content changed, a FIFO, a directory ptauv did not
-create, anything in a directory written by a ptauv without manifests — is **foreign**: it stops
-every command with exit 2 before anything is touched (:func:`first_foreign`), and ``--overwrite``
-removes exactly the files that are ptauv's (:func:`remove_owned`), never another. A manifest
-that arrived in someone's archive proves only the files whose bytes it describes.
+without following a symbolic link) with the same size and SHA-256, or announced it as about to
+be written. Everything else — a symbolic link, a file the manifest does not name or whose
+content changed, a FIFO, anything in a directory written by a ptauv without manifests — is
+**foreign**: it stops every command with exit 2 before anything is touched
+(:func:`first_foreign`), and ``--overwrite`` removes exactly the files that are ptauv's
+(:func:`remove_owned`), never another. Directories are judged by what they hold (an empty one is
+no file: neither foreign nor removed). A manifest that arrived in someone's archive proves only
+the files whose bytes it describes.
 """
 
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import json
 import os
 import stat
 import threading
 import time
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
-MANIFEST = ".ptauv-manifest.jsonl"
+from .manifest import (  # noqa: F401  (re-exported: the writers' and the tests' one import)
+    MANIFEST,
+    Entry,
+    announce,
+    append,
+    file_line,
+    read,
+    record,
+    relative,
+    reset,
+    sha256,
+)
+
 BOOKKEEPING = ".ptauv-"
 """Files whose names start with this are ptauv's bookkeeping (marker, lock, manifest): never
 outputs, never foreign; ``--overwrite`` removes them only from a folder ptauv made that holds
@@ -39,110 +47,6 @@ nothing else."""
 SLACK_NS = 2_000_000_000
 """How much older than the command's start a new file may look and still be adopted by
 :func:`record_new` (file-system timestamps are coarser than the clock)."""
-
-
-@dataclass(frozen=True)
-class Entry:
-    """One line of the manifest: ``kind`` is ``file``, ``dir`` or ``tmp``."""
-
-    kind: str
-    size: int = -1
-    sha256: str = ""
-    mtime_ns: int = 0
-
-
-def sha256(path: Path) -> str:
-    """The SHA-256 of a file's bytes (read in 1 MiB blocks, without following a link)."""
-    h = hashlib.sha256()
-    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
-    with os.fdopen(fd, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def read(root: Path) -> dict[str, Entry] | None:
-    """The manifest of ``root`` (path → its last entry), or None when there is none."""
-    path = Path(root) / MANIFEST
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except FileNotFoundError:
-        return None
-    except OSError:
-        return None
-    out: dict[str, Entry] = {}
-    for line in text.splitlines():
-        try:
-            d = json.loads(line)
-            out[str(d["path"])] = Entry(str(d["kind"]), int(d.get("size", -1)),
-                                        str(d.get("sha256", "")), int(d.get("mtime_ns", 0)))
-        except (ValueError, KeyError, TypeError):
-            continue  # a torn or foreign line proves nothing
-    return out
-
-
-def _append(root: Path, lines: Iterable[dict]) -> None:
-    text = "".join(json.dumps(d, separators=(",", ":")) + "\n" for d in lines)
-    if not text:
-        return
-    fd = os.open(Path(root) / MANIFEST, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
-    try:
-        os.write(fd, text.encode())
-    finally:
-        os.close(fd)
-
-
-def reset(root: Path) -> None:
-    """Start an empty manifest in ``root`` (after ``--overwrite`` removed what it named)."""
-    path = Path(root) / MANIFEST
-    tmp = path.with_name(MANIFEST + f".tmp-{os.getpid()}")
-    tmp.write_text("")
-    os.replace(tmp, path)
-
-
-def _rel(root: Path, path: Path) -> str:
-    return Path(os.path.relpath(os.path.abspath(path), os.path.abspath(root))).as_posix()
-
-
-def _file_line(rel: str, path: Path, st: os.stat_result) -> dict:
-    return {"path": rel, "kind": "file", "size": st.st_size, "sha256": sha256(path),
-            "mtime_ns": st.st_mtime_ns}
-
-
-def _dir_lines(root: Path, rel: str, known: dict[str, Entry] | None) -> list[dict]:
-    """Lines for the directories above ``rel`` inside ``root`` not yet recorded."""
-    lines = []
-    parts = rel.split("/")[:-1]
-    for i in range(1, len(parts) + 1):
-        d = "/".join(parts[:i])
-        if known is None or d not in known:
-            lines.append({"path": d, "kind": "dir"})
-            if known is not None:
-                known[d] = Entry("dir")
-    return lines
-
-
-def record(root: Path, paths: Iterable[Path]) -> None:
-    """Append the files at ``paths`` (inside ``root``, just written by ptauv) and the
-    directories above them to ``root``'s manifest."""
-    known = read(root) or {}
-    lines: list[dict] = []
-    for p in paths:
-        rel = _rel(root, p)
-        st = os.lstat(p)
-        lines += _dir_lines(root, rel, known)
-        if stat.S_ISDIR(st.st_mode):
-            if rel not in known:
-                lines.append({"path": rel, "kind": "dir"})
-        elif stat.S_ISREG(st.st_mode):
-            lines.append(_file_line(rel, Path(p), st))
-    _append(root, lines)
-
-
-def announce(root: Path, path: Path) -> None:
-    """Record that ptauv is about to write the temporary file ``path`` (a kill may leave it)."""
-    rel = _rel(root, path)
-    _append(root, [*_dir_lines(root, rel, read(root) or {}), {"path": rel, "kind": "tmp"}])
 
 
 def _entries(root: Path, d: Path) -> list[os.DirEntry]:
@@ -167,7 +71,7 @@ def walk(root: Path, top: Path | None = None) -> Iterator[tuple[str, os.DirEntry
     relative to ``root``, entry), without following symbolic links and without entering a
     nested output directory (:func:`_nested_root`); ``root``'s bookkeeping left out."""
     for e in _entries(root, Path(root) if top is None else Path(top)):
-        yield _rel(root, Path(e.path)), e
+        yield relative(root, Path(e.path)), e
         if e.is_dir(follow_symlinks=False) and not _nested_root(e):
             yield from walk(root, Path(e.path))
 
@@ -239,7 +143,7 @@ def _remove_in(root: Path, d: Path, known: dict[str, Entry]) -> bool:
     """Remove what is ptauv's in ``d``; True when something was removed there."""
     removed = False
     for e in _entries(root, d):
-        rel = _rel(root, Path(e.path))
+        rel = relative(root, Path(e.path))
         if e.is_dir(follow_symlinks=False):
             sub = Path(e.path)
             if _nested_root(e):
@@ -277,6 +181,7 @@ def record_new(root: Path, since_ns: int, names: Iterable[str] | None = None) ->
     known = read(root) or {}
     allowed = None if names is None else set(names)
     lines: list[dict] = []
+    new_dirs: set[str] = set()
     for rel, e in walk(root):
         if allowed is not None and rel.split("/")[0] not in allowed:
             continue
@@ -288,16 +193,16 @@ def record_new(root: Path, since_ns: int, names: Iterable[str] | None = None) ->
         if e.is_symlink() or _nested_root(e) or st.st_mtime_ns < since_ns - SLACK_NS:
             continue
         if stat.S_ISDIR(st.st_mode):
-            if entry is None or entry.kind != "dir":
+            if (entry is None or entry.kind != "dir") and rel not in new_dirs:
                 lines.append({"path": rel, "kind": "dir"})
-                known[rel] = Entry("dir")
+                new_dirs.add(rel)
         elif stat.S_ISREG(st.st_mode):
             if entry is not None and entry.kind == "file" and entry.size == st.st_size \
                     and entry.mtime_ns == st.st_mtime_ns:
                 continue
             with contextlib.suppress(OSError):
-                lines.append(_file_line(rel, Path(e.path), st))
-    _append(root, lines)
+                lines.append(file_line(rel, Path(e.path), st))
+    append(root, lines)
 
 
 # -- the directories this process writes -----------------------------------------------------
