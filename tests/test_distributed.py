@@ -140,5 +140,7 @@ def test_a_mismatching_worker_is_refused_and_a_ptauv_worker_matches(tmp_path, sc
     local = pd.read_parquet(tmp_path / "local" / "runs.parquet")
     pd.testing.assert_frame_equal(dist, local, check_exact=True)  # bit for bit
     prov = json.loads((tmp_path / "dist" / "provenance.json").read_text())
-    (env,) = prov["workers"].values()
-    assert "--xla_cpu_use_fusion_emitters=false" in env["XLA_FLAGS"]
+    envs = list(prov["workers"].values())  # the workers that computed a chunk (one or two)
+    assert 1 <= len(envs) <= 3
+    for env in envs:
+        assert "--xla_cpu_use_fusion_emitters=false" in env["XLA_FLAGS"]

@@ -37,8 +37,9 @@ chunk_size = 1
 seed = 3
 [controllers.pd]
 kind = "pd"
-[controllers.smc]
-from = "case1_ic1_tc15"
+[controllers.pd_soft]
+kind = "pd"
+kp = [2.0, 2.0, 2.0, 2.0, 2.0]
 [scenarios.a]
 base = "case1_ic1_tc15"
 [scenarios.mc]

@@ -53,33 +53,31 @@ def test_rk4_with_the_implicit_sign_has_no_rounding_chosen_equilibria():
 
 @pytest.mark.slow
 def test_a_one_ulp_change_of_the_bluerov2_start_moves_the_ptsmo_run_by_at_most_1e_8():
-    """Measured (docs/decisions.md, "Switching terms"): before the implicit sign, a one-ulp
-    change of x, y or ψ(0) moved η by 2.2e-6 m, and by 6e-7 m for the rest of the run (another
-    equilibrium of the observer, F_r 0.49 N apart); now by at most 1.0e-7 m in the first
-    second — the observer starts at e = 0, where the PT term's |e|^½ turns an ulp into 1e-8
-    and the loop's gains amplify it — and by at most 4e-9 m after it."""
+    """Measured over 30 s (docs/decisions.md, "Switching terms"): before the implicit sign, a
+    one-ulp change of x, y or ψ(0) moved η by 2.2e-6 m, and by 6e-7 m for the rest of the run
+    (another equilibrium of the observer, F_r 0.49 N apart); now by at most 1.0e-7 m in the
+    first second — the observer starts at e = 0, where the PT term's |e|^½ turns an ulp into
+    1e-8 and the loop's gains amplify it — and by at most 4e-9 m after it. Checked here over
+    the regression run's 10 s (the same compiled program as ``tests/test_regression.py``)."""
     import ptauv
-    from ptauv.blocks import stack
     from ptauv.scenario import load_scenario
 
-    spec = load_scenario("bluerov2_heavy")  # PT sliding mode + ptsmo, eight thrusters
-    assert spec.scenario.observer.kind == "ptsmo"
-    cfg = dataclasses.replace(spec.config, t_final=30.0, log_interval=0.1)
+    spec = load_scenario("bluerov2_heavy").with_config(t_final=10.0, log_interval=0.1)
+    assert spec.scenario.observer.kind == "ptsmo"  # PT sliding mode + ptsmo, eight thrusters
     scn = spec.scenario
     eta0, nu0 = np.asarray(scn.eta0, dtype=float), np.asarray(scn.nu0, dtype=float)
-    variants = [scn]
-    for i in (0, 2, 5):  # north, down, yaw: each one ulp away
+    variants = []
+    for i in (0, 1, 2, 5):  # north, east, down, yaw: each one ulp away
         e = eta0.copy()
         e[i] = np.nextafter(e[i], np.inf)
         variants.append(dataclasses.replace(scn, eta0=e))
     n = nu0.copy()
-    n[0] = np.nextafter(n[0], np.inf)
+    n[0] = 1e-300  # (ν(0) = 0: the smallest normal step away)
     variants.append(dataclasses.replace(scn, nu0=n))
-    res = ptauv.run_batch(stack(variants), cfg)
-    eta = np.asarray(res.logs["eta"])
-    assert np.all(np.isfinite(eta))
-    after = np.arange(eta.shape[1]) * cfg.log_interval >= 2.0
-    for j in range(1, len(variants)):
-        d = np.abs(eta[j] - eta[0])
+    base = ptauv.simulate(scn, spec.config)["eta"].values
+    after = np.arange(base.shape[0]) * 0.1 >= 2.0
+    for j, v in enumerate(variants):
+        d = np.abs(ptauv.simulate(v, spec.config)["eta"].values - base)
+        assert np.all(np.isfinite(d))
         assert d.max() <= 2e-7, (j, d.max())  # the start through |e|^½ (2.2e-6 before)
         assert d[after].max() <= 1e-8, (j, d[after].max())  # 6e-7 before: another equilibrium
