@@ -102,22 +102,30 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
     start_time = now()
     check_dir(out, "sweep", overwrite=overwrite, resume=True)
     check_plan(sweep, out)
-    close = None
-    if client is None and (workers != 0 or scheduler):
-        # connected, and the workers checked, before anything is created in `out`
-        client, close = dask_client(workers, scheduler)
-        lock = True
-    else:
-        lock = client is None
+    lock = client is None  # (a comparison's sweep: covered by the comparison's lock)
+    closers: list[Callable[[], None]] = []
+    if client is None and scheduler:
+        # a scheduler given by address: connected, and its workers checked, before anything
+        # is created in `out` (a LocalCluster's workers are this machine's own processes, so
+        # it is started only when there are chunks to compute)
+        client, close = dask_client(None, scheduler)
+        closers.append(close)
     try:
         if client is not None:
             check_workers(client)
         prepare_out(sweep, out, resume, overwrite, log, lock=lock)
-        return _run(sweep, out, client, resume, progress, max_chunks, log,
+
+        def local_cluster() -> Any:
+            cl, close_ = dask_client(workers, None)
+            closers.append(close_)
+            return cl
+
+        return _run(sweep, out, client if client is not None or workers == 0 else local_cluster,
+                    resume, progress, max_chunks, log,
                     summary and ("figures" if figures else "tables"), label, environments,
                     start_time)
     finally:
-        if close is not None:
+        for close in closers:
             close()
 
 
@@ -125,7 +133,8 @@ def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
          max_chunks: int | None, log: Callable[[str], None], summary: str | bool, label: str,
          environments: dict[str, Any], start_time: str) -> pd.DataFrame | None:
     """:func:`run_sweep` once ``out`` is prepared: the chunks still to do, in this process
-    (no ``client``) or on the client's workers, then the table and provenance."""
+    (no ``client``) or on the client's workers (``client`` may be a function that starts one,
+    called only when there are chunks to compute), then the table and provenance."""
     from .worker import run_chunk
 
     fp = sweep.fingerprint()
@@ -159,22 +168,42 @@ def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
                 save(cell, start, df, kept)
                 bar.advance(stop - start)
         else:
+            from concurrent.futures import CancelledError
+
             from dask.distributed import as_completed
 
-            # a list: scattering a dict would scatter its values under its keys as names
-            payload = client.scatter([_payload(sweep)], broadcast=True)[0]
+            if not hasattr(client, "submit"):  # (a function that starts a LocalCluster)
+                client = client()
+
+            def scatter() -> Any:
+                # a list: scattering a dict would scatter its values under its keys as names
+                return client.scatter([_payload(sweep)], broadcast=True)[0]
+
+            payload = scatter()
             futs = {client.submit(_chunk_task, payload, c, s, e, keep, pure=False): (c, s, e)
                     for c, s, e in todo}
             mine = environment()
             workers = WorkerWatch(client, log)
-            for fut in as_completed(futs):
-                cell, start, stop = futs[fut]
+            resent = 0
+            running = as_completed(futs)
+            for fut in running:
+                cell, start, stop = futs.pop(fut)
                 workers.check()
                 try:
                     df, kept, who, env = fut.result()
                     check_environment(mine, env, who)  # the chunk's own fingerprint
                 except EnvironmentMismatch as exc:
                     raise SweepError(str(exc)) from None
+                except CancelledError:  # its input went with a worker that died: send again
+                    if resent >= MAX_RESENDS:
+                        raise
+                    resent += 1
+                    payload = scatter()
+                    again = client.submit(_chunk_task, payload, cell, start, stop, keep,
+                                          pure=False)
+                    futs[again] = (cell, start, stop)
+                    running.add(again)
+                    continue
                 environments[who] = env
                 save(cell, start, df, kept)
                 bar.advance(stop - start)
@@ -202,6 +231,9 @@ def write_provenance_of(sweep: Sweep, out: Path, start: str,
                             "workers": dict(environments or {})})
 
 
+MAX_RESENDS = 8
+"""How many chunks a sweep sends again after their input was lost with a dead worker, before
+it gives up (the error then reaches the user; the finished chunks are kept)."""
 MAX_CHUNKS = 100_000
 """More chunks than this is refused (each is a task; raise chunk_size)."""
 
