@@ -72,13 +72,16 @@ def test_an_error_in_a_helper_is_raised_where_the_block_ends(tmp_path):
     assert done.read_text() == "ok"
 
 
-def test_the_blocks_own_error_wins_and_what_was_sent_is_finished(tmp_path):
+def test_the_blocks_own_error_wins_and_what_was_sent_is_finished(tmp_path, capsys):
     done = tmp_path / "done.txt"
     with pytest.raises(RuntimeError, match="the block's"), background.background(1):
         background.call(os.remove, str(tmp_path / "missing"))
         background.call(Path.write_text, done, "ok")
         raise RuntimeError("the block's")
     assert done.read_text() == "ok"  # e.g. a diverged run's figures
+    # the helper's own failure is said, not dropped (design issue III, item 4)
+    err = capsys.readouterr().err
+    assert "could not be written by a helper process (FileNotFoundError" in err, err
 
 
 def test_wait_and_call_outside_a_block_run_here(tmp_path):

@@ -252,7 +252,9 @@ def background(workers: int) -> Iterator[None]:
         cancel = True
         raise
     except BaseException:
-        pool.settle()  # what was submitted is still written (a diverged run's figures)
+        # what was submitted is still written (a diverged run's figures); what failed is said,
+        # so that no file is silently missing
+        report(pool.settle())
         raise
     finally:
         _POOL.reset(token)
@@ -261,13 +263,24 @@ def background(workers: int) -> Iterator[None]:
         pool.close(cancel)
 
 
+def report(error: BaseException | None) -> None:
+    """Say on standard error that a helper's call failed, where the command is already
+    failing for another reason (its own error goes on; this one must not vanish)."""
+    if error is not None:
+        import sys
+
+        print(f"error: a file could not be written by a helper process ({type(error).__name__}:"
+              f" {error}); the command's outputs are incomplete", file=sys.stderr)
+
+
 def settle(cancel: bool = False) -> None:
-    """Wait for the calls sent to helper processes so far, errors dropped (``cancel``: what
-    has not started is dropped; none outside :func:`background`): for a command's error path,
-    before its output directory's lock is released (``ptauv.outputs.output_dir``)."""
+    """Wait for the calls sent to helper processes so far (``cancel``: what has not started is
+    dropped; none outside :func:`background`), saying what failed (:func:`report`): for a
+    command's error path, before its output directory's lock is released
+    (``ptauv.outputs.output_dir``)."""
     pool = _POOL.get()
     if pool is not None:
-        pool.settle(cancel=cancel)
+        report(pool.settle(cancel=cancel))
 
 
 def wait() -> None:
