@@ -4,7 +4,8 @@ each kill followed by a ``--resume`` (itself the next one killed), give the unin
 table byte for byte, computing no chunk twice beyond the one in flight; a full disk and a
 vanished output folder each stop with their own exit code, a message
 naming the file, and nothing half-written that a resume would adopt. (A worker that dies under
-a real scheduler: ``tests/test_distributed.py``.)"""
+a real scheduler: ``tests/test_distributed.py``. These kills replace the one kill, timed by
+polling for the first chunk, that ``tests/test_sweep.py`` made before.)"""
 
 from __future__ import annotations
 

@@ -250,44 +250,6 @@ def test_example_sweep_file_is_valid():
     assert np.all(near <= 0.3 + 1e-12)
 
 
-@pytest.mark.slow
-def test_killed_process_then_resume(small_inprocess, tmp_path):
-    """Kill -9 a sweep process after its first chunk is on disk; --resume completes it."""
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    _, _, full = small_inprocess
-    path = _sweep_file(tmp_path)
-    out = tmp_path / "k"
-    code = ("import sys; from ptauv.sweep import load_sweep, run_sweep; "
-            "run_sweep(load_sweep(sys.argv[1]), sys.argv[2], workers=0, progress=False)")
-    proc = subprocess.Popen([sys.executable, "-c", code, str(path), str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.time() + 120
-        while time.time() < deadline and proc.poll() is None:
-            if list((out / "chunks").glob("chunk-*.parquet")):
-                break
-            time.sleep(0.05)
-        killed = proc.poll() is None
-        if killed:
-            os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    n_before = len(list((out / "chunks").glob("chunk-*.parquet")))
-    assert n_before >= 1
-    if killed:
-        assert not (out / "runs.parquet").exists() or n_before == 4
-    table = run_sweep(load_sweep(path), out, workers=0, progress=False, resume=True,
-                      log=lambda s: None)
-    pd.testing.assert_frame_equal(table, full)
-
-
 def test_plan_memory_counts_trajectories_only_where_logged(tmp_path):
     """Chunks keep online metrics only, unless a run of theirs is in ``trajectories``."""
     from ptauv.sweep.driver import plan
