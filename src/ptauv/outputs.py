@@ -153,7 +153,7 @@ def check_dir(out: Path, command: str, *, overwrite: bool = False, resume: bool 
     if foreign is not None:
         raise OutputError(f"--out {out} holds files ptauv did not write (first: {foreign}); "
                           "ptauv never deletes or mixes with them, with or without "
-                          "--overwrite: choose a new or empty directory")
+                          "--overwrite: move them away, or choose a new or empty directory")
     if overwrite:
         return
     who = owner(out)
