@@ -5,11 +5,12 @@ Policy (:func:`check_dir` then :func:`open_dir`):
 
 1. ``--out`` must be a directory that can be created and written (a file, a read-only or
    impossible place are refused: "cannot be created");
-2. it must be new or empty, or hold only ptauv's outputs (anything else is refused even with
-   ``--overwrite``: nothing is mixed);
-3. outputs already there are refused unless ``--overwrite`` (which first removes every name
-   ptauv writes), or ``--resume`` for the commands that continue their own results (sweep,
-   compare) — never into another command's outputs (:func:`owner`);
+2. it must be new or empty, or hold only ptauv's outputs — proven by the directory's manifest
+   (:mod:`ptauv.ownership`: size and SHA-256 of every file ptauv wrote), never guessed from
+   names; anything else is refused even with ``--overwrite``: nothing is mixed or deleted;
+3. outputs already there are refused unless ``--overwrite`` (which first removes exactly the
+   files the manifest proves ptauv's), or ``--resume`` for the commands that continue their own
+   results (sweep, compare) — never into another command's outputs (:func:`owner`);
 4. one process at a time: a kernel lock (``fcntl.flock`` on ``DIR/.ptauv-lock``, released by the
    kernel when its holder exits, even by ``kill -9``); a second process is refused naming the
    process that holds it;
@@ -68,7 +69,8 @@ SIGNATURES = (("sweep.json", "sweep"), ("compare.json", "compare"), ("falsify.js
 DAMAGED_OK = ("chunk-*.parquet",)
 """ptauv's files that ``--resume`` may find damaged (changed since written) and recomputes."""
 PTAUV_NAMES = frozenset(n for names in COMMAND_OUTPUTS.values() for n in names) | set(COMMON)
-"""Every top-level name ptauv writes into an output directory."""
+"""Every top-level name ptauv writes into an output directory (what a command may adopt at its
+end: :func:`ptauv.ownership.record_new`)."""
 
 def md_table(head: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
     """The lines of a Markdown table: the header, its separator and one line per row (the
@@ -84,10 +86,6 @@ _HELD: dict[Path, int] = {}
 class OutputError(ValueError):
     """An output location that cannot be used (a file, not writable, not empty, too small,
     another command's outputs, or locked by another process)."""
-
-
-def _ours(name: str, extra: Iterable[str]) -> bool:
-    return name in PTAUV_NAMES or name in extra or name.startswith(".ptauv-")
 
 
 def owner(out: Path) -> str | None:
