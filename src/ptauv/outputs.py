@@ -145,7 +145,6 @@ def check_dir(out: Path, command: str, *, overwrite: bool = False, resume: bool 
     entries = [p for p in out.iterdir() if not p.name.startswith(".ptauv-")]
     if not entries:
         return
-    extra = set(extra)
     root = ownership.root_of(out) or out  # a comparison's sweep: the comparison's manifest
     foreign = ownership.first_foreign(root, out, damaged_ok=DAMAGED_OK if resume else ())
     if foreign is not None:

@@ -146,23 +146,14 @@ def _remove_in(root: Path, d: Path, known: dict[str, Entry]) -> bool:
         rel = relative(root, Path(e.path))
         if e.is_dir(follow_symlinks=False):
             sub = Path(e.path)
-            if _nested_root(e):
+            ours = known.get(rel, Entry("")).kind == "dir"
+            nested = _nested_root(e)
+            if nested:
                 _remove_in(sub, sub, read(sub) or {})
-                left = list(os.scandir(sub))
-                if all(b.name.startswith(BOOKKEEPING) and b.is_file(follow_symlinks=False)
-                       for b in left):  # only its bookkeeping is left: that goes too
-                    for b in left:
-                        os.unlink(b.path)
-                inner = True
-            else:
-                inner = _remove_in(root, sub, known)
-                if known.get(rel, Entry("")).kind == "dir":  # ptauv's folder: its bookkeeping
-                    left = list(os.scandir(sub))
-                    if all(b.name.startswith(BOOKKEEPING) and b.is_file(follow_symlinks=False)
-                           for b in left):
-                        for b in left:
-                            os.unlink(b.path)
-            if inner or known.get(rel, Entry("")).kind == "dir":
+            inner = nested or _remove_in(root, sub, known)
+            if nested or ours:  # another output directory, or ptauv's folder: its bookkeeping
+                _drop_lone_bookkeeping(sub)
+            if inner or ours:
                 with contextlib.suppress(OSError):
                     sub.rmdir()
                 removed = True
@@ -170,6 +161,15 @@ def _remove_in(root: Path, d: Path, known: dict[str, Entry]) -> bool:
             os.unlink(e.path)
             removed = True
     return removed
+
+
+def _drop_lone_bookkeeping(d: Path) -> None:
+    """Remove ptauv's bookkeeping files (marker, lock, manifest) from ``d`` when nothing else
+    is left there, so that the folder itself can go."""
+    left = list(os.scandir(d))
+    if all(b.name.startswith(BOOKKEEPING) and b.is_file(follow_symlinks=False) for b in left):
+        for b in left:
+            os.unlink(b.path)
 
 
 def record_new(root: Path, since_ns: int, names: Iterable[str] | None = None) -> None:
@@ -243,20 +243,12 @@ def wrote(*paths: Path) -> None:
                 record(root, [Path(p)])
 
 
-def announce_tmp(path: Path) -> None:
-    """Record that ptauv is about to write the temporary file ``path`` (inside an opened
-    directory; a no-op elsewhere)."""
-    with _MUTEX:
-        root = root_of(path)
-        if root is not None:
-            announce(root, Path(path))
-
-
 def pending(*paths: Path) -> Path:
-    """Announce the files ptauv is about to write at ``paths`` (inside an opened directory; a
-    no-op elsewhere), so that a kill while it writes them leaves files still provably ptauv's
-    (to be replaced by ``--resume`` or ``--overwrite``); they are recorded with their hashes
-    when the command settles. Returns the first path, for ``pending(p).write_text(…)``."""
+    """Announce the files ptauv is about to write at ``paths`` — result files, or the
+    temporary names they are written under — (inside an opened directory; a no-op elsewhere),
+    so that a kill while it writes them leaves files still provably ptauv's (to be replaced by
+    ``--resume`` or ``--overwrite``); they are recorded with their hashes when the command
+    settles. Returns the first path, for ``pending(p).write_text(…)``."""
     with _MUTEX:
         for p in paths:
             root = root_of(p)

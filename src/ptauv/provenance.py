@@ -155,7 +155,7 @@ def write_provenance(out: Path, *, start: str, command: Sequence[str] | None = N
     }
     path = Path(out) / PROVENANCE
     tmp = path.with_name(f".{PROVENANCE}.tmp")
-    ownership.announce_tmp(tmp)
+    ownership.pending(tmp)
     tmp.write_text(json.dumps(doc, indent=2))
     os.replace(tmp, path)
     ownership.wrote(path)

@@ -1,12 +1,13 @@
-"""``python -m ptauv.cli``: the ptauv command (the working folder is taken off ``sys.path``
-first, as by ``python -m ptauv``: see :mod:`ptauv.__main__` and :mod:`ptauv.isolation`)."""
+"""``python -m ptauv.cli``: the ptauv command. The working folder is taken off ``sys.path``
+first, as by ``python -m ptauv`` (:mod:`ptauv.__main__`); here the ``ptauv.cli`` package has
+already been imported by then (prefer ``ptauv`` or ``python -m ptauv``)."""
 
-import os
 import sys
 
 if __name__ == "__main__":
-    _cwd = os.path.realpath(os.getcwd())
-    sys.path[:] = [p for p in sys.path if p not in ("", ".") and os.path.realpath(p) != _cwd]
+    from ..isolation import child_path
+
+    sys.path[:] = child_path()
     from . import console
 
     console()

@@ -3,6 +3,7 @@ progress bar, resumable; and re-running one run alone (``--only``)."""
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -103,38 +104,31 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
     check_dir(out, "sweep", overwrite=overwrite, resume=True)
     check_plan(sweep, out)
     lock = client is None  # (a comparison's sweep: covered by the comparison's lock)
-    closers: list[Callable[[], None]] = []
+    close = None
     if client is None and scheduler:
         # a scheduler given by address: connected, and its workers checked, before anything
         # is created in `out` (a LocalCluster's workers are this machine's own processes, so
-        # it is started only when there are chunks to compute)
+        # _run starts one only when there are chunks to compute)
         client, close = dask_client(None, scheduler)
-        closers.append(close)
     try:
         if client is not None:
             check_workers(client)
         prepare_out(sweep, out, resume, overwrite, log, lock=lock)
-
-        def local_cluster() -> Any:
-            cl, close_ = dask_client(workers, None)
-            closers.append(close_)
-            return cl
-
-        return _run(sweep, out, client if client is not None or workers == 0 else local_cluster,
-                    resume, progress, max_chunks, log,
+        return _run(sweep, out, client, workers, progress, max_chunks, log,
                     summary and ("figures" if figures else "tables"), label, environments,
                     start_time)
     finally:
-        for close in closers:
+        if close is not None:
             close()
 
 
-def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
+def _run(sweep: Sweep, out: Path, client: Any, workers: int | None, progress: bool,
          max_chunks: int | None, log: Callable[[str], None], summary: str | bool, label: str,
          environments: dict[str, Any], start_time: str) -> pd.DataFrame | None:
     """:func:`run_sweep` once ``out`` is prepared: the chunks still to do, in this process
-    (no ``client``) or on the client's workers (``client`` may be a function that starts one,
-    called only when there are chunks to compute), then the table and provenance."""
+    (no ``client`` and ``workers == 0``), on the client's workers, or on a LocalCluster of
+    ``workers`` started here when there are chunks to compute; then the table and
+    provenance."""
     from .worker import run_chunk
 
     fp = sweep.fingerprint()
@@ -158,10 +152,11 @@ def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
         reached("chunk.written", f"{out.name}/c{cell:02d}-s{start:07d}")
 
     bar = _Bar(len(todo), sum(c[2] - c[1] for c in todo), progress, label)
+    stack = contextlib.ExitStack()  # (closes a LocalCluster started here)
     try:
         if not todo:
             pass
-        elif client is None:
+        elif client is None and workers == 0:
             for cell, start, stop in todo:
                 reached("chunk.start", f"{out.name}/c{cell:02d}-s{start:07d}")
                 df, kept = run_chunk(sweep, cell, start, stop, keep)
@@ -172,8 +167,9 @@ def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
 
             from dask.distributed import as_completed
 
-            if not hasattr(client, "submit"):  # (a function that starts a LocalCluster)
-                client = client()
+            if client is None:
+                client, close = dask_client(workers, None)
+                stack.callback(close)
 
             def scatter() -> Any:
                 # a list: scattering a dict would scatter its values under its keys as names
@@ -183,12 +179,12 @@ def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
             futs = {client.submit(_chunk_task, payload, c, s, e, keep, pure=False): (c, s, e)
                     for c, s, e in todo}
             mine = environment()
-            workers = WorkerWatch(client, log)
+            watch = WorkerWatch(client, log)
             resent = 0
             running = as_completed(futs)
             for fut in running:
                 cell, start, stop = futs.pop(fut)
-                workers.check()
+                watch.check()
                 try:
                     df, kept, who, env = fut.result()
                     check_environment(mine, env, who)  # the chunk's own fingerprint
@@ -212,6 +208,8 @@ def _run(sweep: Sweep, out: Path, client: Any, resume: bool, progress: bool,
         log(f"interrupted: {len(done_chunks(sweep, out))} of {len(chunks)} chunks are saved in "
             f"{out}; rerun the same command with --resume to complete it")
         raise
+    finally:
+        stack.close()
     bar.close()
     if len(done_chunks(sweep, out)) < len(chunks):
         return None

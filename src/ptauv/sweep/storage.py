@@ -35,7 +35,7 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
     # vanished output directory is an error here, never silently made again
     path.parent.mkdir(exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    ownership.announce_tmp(tmp)  # a kill may leave it: still ptauv's
+    ownership.pending(tmp)  # a kill may leave it: still ptauv's
     try:
         write(tmp)
         reached("file.tmp", path.name)
