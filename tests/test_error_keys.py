@@ -29,6 +29,9 @@ SCENARIO = [  # (file body, the key as written)
         "vehicle.added_mass",
     ),
     ('base = "bluerov2_heavy"\n[vehicle]\nm = 1e308\n', "vehicle.m"),
+    ('base = "bluerov2_heavy"\n[vehicle]\nm = 1e308\nrho = 1e308\n', "vehicle.m"),
+    ('base = "bluerov2_heavy"\n[vehicle]\ninertia = [1e308, 1e308, 1e308]\n',
+     "vehicle.inertia"),  # M finite, its eigenvalues not computable: refused, not exit 3
     (
         'base = "bluerov2_heavy"\n[thrusters.fault]\nloss = [2, 0, 0, 0, 0, 0, 0, 0]\n',
         "thrusters.fault.loss",

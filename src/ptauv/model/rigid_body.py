@@ -37,6 +37,20 @@ _M_FIELDS = ("m", "inertia", "inertia_products", "r_g", "added_mass", "added_mas
 """The parameters the mass matrix M = M_RB + M_A is made of."""
 
 
+def _finite(vehicle: Any) -> bool:
+    """Whether every quantity :meth:`RigidBody6._derived` gives is finite."""
+    return all(np.all(np.isfinite(a)) for a in vehicle._derived())
+
+
+def _eigenvalues(A: np.ndarray) -> np.ndarray | None:
+    """The eigenvalues of A's symmetric part, or None where LAPACK cannot compute them (entries
+    near the float64 range make its iteration overflow)."""
+    try:
+        return np.linalg.eigvalsh(0.5 * (A + A.T))
+    except np.linalg.LinAlgError:
+        return None
+
+
 class Trig6(NamedTuple):
     """sin/cos of roll φ, pitch θ and yaw ψ, computed once per evaluation and shared."""
 
@@ -197,15 +211,24 @@ class RigidBody6(Vehicle):
                     ("the weight m·g", W, ("m", "gravity")),
                     ("the buoyancy ρ·g·∇", B, ("rho", "gravity", "volume"))):
                 if not np.all(np.isfinite(value)):
-                    field = self._culprit(fields)
+                    field = self._culprit(fields, _finite)
                     raise ParameterError(field, np.asarray(getattr(self, field)),
                                          f"values for which {what} is finite",
                                          "it overflows the float64 range")
-            if not np.all(np.linalg.eigvalsh(0.5 * (M + M.T)) > 0):
+            for what, fields, matrix in (("M = M_RB + M_A", _M_FIELDS, 0),
+                                         ("D_l", ("linear_damping", "linear_damping_coupling"),
+                                          1)):
+                if _eigenvalues(self._derived()[matrix]) is None:
+                    field = self._culprit(fields, lambda t, k=matrix: _eigenvalues(
+                        t._derived()[k]) is not None)
+                    raise ParameterError(field, np.asarray(getattr(self, field)),
+                                         f"values for which the eigenvalues of {what} can be "
+                                         "computed in float64", "they overflow")
+            if not np.all(_eigenvalues(M) > 0):
                 raise ParameterError("added_mass", np.asarray(self.added_mass),
                                      "M = M_RB + M_A symmetric positive definite",
                                      "the inertia including added mass must be positive")
-            if not np.all(np.linalg.eigvalsh(0.5 * (D + D.T)) > -1e-12):
+            if not np.all(_eigenvalues(D) > -1e-12):
                 diag_only = np.all(np.asarray(self.linear_damping) >= 0)
                 coupled = np.any(np.asarray(self.linear_damping_coupling) != 0)
                 field = "linear_damping_coupling" if diag_only and coupled else "linear_damping"
@@ -220,16 +243,19 @@ class RigidBody6(Vehicle):
             return (np.asarray(self.M_matrix()), np.asarray(self.D_linear()),
                     np.asarray(self.weight()), np.asarray(self.buoyancy()))
 
-    def _culprit(self, fields: tuple[str, ...]) -> str:
-        """Of ``fields``, the first whose default in place of its value makes every derived
-        quantity finite (else the first of them): the field a refusal names."""
+    def _culprit(self, fields: tuple[str, ...], ok: Any) -> str:
+        """Of ``fields``, the first whose default in place of its value makes ``ok(trial)``
+        true (else the first of them): the field a refusal names. The trial is not validated
+        (another field's own overflow would be raised from inside this search)."""
+        import copy
         import dataclasses
 
         defaults = {f.name: f.default for f in dataclasses.fields(self)}
         for name in fields:
-            trial = dataclasses.replace(self, **{name: defaults[name]})
+            trial = copy.copy(self)
+            object.__setattr__(trial, name, defaults[name])
             with np.errstate(all="ignore"):
-                if all(np.all(np.isfinite(a)) for a in trial._derived()):
+                if ok(trial):
                     return name
         return fields[0]
 
