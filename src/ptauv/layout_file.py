@@ -38,7 +38,13 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, ValidationError, create_model, model_validator
 
 from .blocks import spec_of
-from .model.thrusters import Thruster, ThrusterError, ThrusterLayout, ThrusterSystem
+from .model.thrusters import (
+    Thruster,
+    ThrusterError,
+    ThrusterLayout,
+    ThrusterSystem,
+    first_duplicate,
+)
 from .schema import Strict
 from .toml_io import read_toml
 
@@ -189,17 +195,6 @@ ThrustersTable = create_model(
     fault=(ThrusterFaultTable, Field(default_factory=ThrusterFaultTable)))
 
 
-def _unique_names(names: Any, field: str) -> None:
-    """Names identify thrusters (the failure table, ``thrusters.names``, faults): refuse a
-    name given twice, naming ``field``."""
-    seen: set[str] = set()
-    for name in names:
-        if name in seen:
-            raise ThrusterError(f"  {field} = {list(names)!r}: the name {name!r} is given "
-                                "twice; each thruster needs a name of its own")
-        seen.add(name)
-
-
 def thruster_system(raw: Any, source: str = "[thrusters]", n_dof: int = 5) -> Any:
     """The :class:`~ptauv.model.thrusters.ThrusterSystem` of a scenario's ``[thrusters]``
     table for a vehicle of ``n_dof`` DOFs (:class:`ThrusterError` naming the field)."""
@@ -244,7 +239,10 @@ def thruster_system(raw: Any, source: str = "[thrusters]", n_dof: int = 5) -> An
             raise ThrusterError(f"  thrusters.names = {t.names!r}: {n} names, one per thruster")
         import dataclasses
 
-        _unique_names(t.names, "thrusters.names")
+        dup = first_duplicate(t.names)
+        if dup is not None:
+            raise ThrusterError(f"  thrusters.names = {list(t.names)!r}: the name {dup[1]!r} is "
+                                "given twice; each thruster needs a name of its own")
         lay = dataclasses.replace(lay, names=tuple(t.names))
     priority = np.ones(n_dof) if t.priority is None else np.asarray(t.priority, dtype=float)
     kw: dict[str, Any] = {"priority": priority, "fault_aware": t.fault_aware,

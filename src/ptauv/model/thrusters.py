@@ -94,11 +94,12 @@ class ThrusterLayout:
         if not thrusters:
             raise ThrusterError("a layout needs at least one thruster")
         names = [t.name for t in thrusters]
-        for j, name in enumerate(names):
-            if name in names[:j]:
-                raise ThrusterError(f"thruster {j} ({name}): the name {name!r} is also thruster "
-                                    f"{names.index(name)}'s; names identify thrusters (the "
-                                    "failure table, thrusters.names, faults): give each its own")
+        dup = first_duplicate(names)
+        if dup is not None:
+            j, name = dup
+            raise ThrusterError(f"thruster {j} ({name}): the name {name!r} is also thruster "
+                                f"{names.index(name)}'s; names identify thrusters (the "
+                                "failure table, thrusters.names, faults): give each its own")
         cols = []
         for j, t in enumerate(thrusters):
             d = np.asarray(t.direction, dtype=float)
@@ -154,10 +155,10 @@ class ThrusterLayout:
         if lo.shape != (n,) or hi.shape != (n,):
             raise ThrusterError(f"f_min and f_max: {n} values each (one per column of matrix)")
         names = tuple(names) if names is not None else tuple(f"T{j + 1}" for j in range(n))
-        for j, name in enumerate(names):
-            if name in names[:j]:
-                raise ThrusterError(f"names: {name!r} is given twice; each thruster (column of "
-                                    "matrix) needs a name of its own")
+        dup = first_duplicate(names)
+        if dup is not None:
+            raise ThrusterError(f"names: {dup[1]!r} is given twice; each thruster (column of "
+                                "matrix) needs a name of its own")
         for j in range(n):
             _check_limits(j, names[j], lo[j], hi[j])
         return cls(B, lo, hi, names)
@@ -178,6 +179,17 @@ class ThrusterLayout:
 MAX_THRUST = 1e7
 """The largest thrust magnitude accepted [N] (ten times the largest ship thrusters): beyond it
 the attainability programme loses its precision and reports λ* = ∞."""
+
+
+def first_duplicate(names: Sequence[str]) -> tuple[int, str] | None:
+    """(index, name) of the first name given a second time, or None: names identify thrusters
+    (the failure table, ``thrusters.names``, faults), so a layout refuses duplicates."""
+    seen: set[str] = set()
+    for j, name in enumerate(names):
+        if name in seen:
+            return j, name
+        seen.add(name)
+    return None
 
 
 def _check_limits(j: int, name: str, lo: float, hi: float) -> None:
