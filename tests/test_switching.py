@@ -57,7 +57,7 @@ def test_a_one_ulp_change_of_the_bluerov2_start_moves_the_ptsmo_run_by_at_most_1
     one-ulp change of x, y or ψ(0) moved η by 2.2e-6 m, and by 6e-7 m for the rest of the run
     (another equilibrium of the observer, F_r 0.49 N apart); now by at most 1.0e-7 m in the
     first second — the observer starts at e = 0, where the PT term's |e|^½ turns an ulp into
-    1e-8 and the loop's gains amplify it — and by at most 4e-9 m after it. Checked here over
+    1e-8 and the loop's gains amplify it — and by at most 6.5e-9 m after 2 s. Checked here over
     the regression run's 10 s (the same compiled program as ``tests/test_regression.py``)."""
     import ptauv
     from ptauv.scenario import load_scenario
